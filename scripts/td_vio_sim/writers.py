@@ -1,0 +1,192 @@
+"""Outputs: ROS 1 bag (EuRoC topics and types), EuRoC ASL folder, TUM ground
+truth, per-frame time offsets and a VINS-Mono configuration."""
+import os
+import shutil
+
+import cv2
+import numpy as np
+
+from . import so3
+from .paths import cam0_yaml, imu0_yaml
+
+IMU_TOPIC = "/imu0"
+IMAGE_TOPIC = "/cam0/image_raw"
+IMU_FRAME = "imu4"      # as in the EuRoC bags
+CAM_FRAME = "cam0"
+
+
+def ros_time(ns):
+    import rospy
+    ns = int(ns)
+    return rospy.Time(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+class BagWriter:
+    """Streams messages into a bag in time order; IMU samples are queued and
+    flushed up to each image stamp, so memory does not grow with the length."""
+
+    def __init__(self, path):
+        import rosbag
+        from sensor_msgs.msg import Image, Imu
+        self._Image, self._Imu = Image, Imu
+        self.bag = rosbag.Bag(str(path), "w")
+        self.imu_ns = self.imu_gyro = self.imu_acc = None
+        self.imu_next = 0
+        self.image_seq = 0
+
+    def set_imu(self, imu_ns, gyro, acc):
+        self.imu_ns, self.imu_gyro, self.imu_acc = imu_ns, gyro, acc
+        self.imu_next = 0
+
+    def _write_imu_until(self, ns):
+        n = len(self.imu_ns)
+        while self.imu_next < n and self.imu_ns[self.imu_next] <= ns:
+            k = self.imu_next
+            msg = self._Imu()
+            msg.header.seq = k
+            msg.header.stamp = ros_time(self.imu_ns[k])
+            msg.header.frame_id = IMU_FRAME
+            msg.orientation.w = 0.0       # EuRoC bags carry no orientation
+            g, a = self.imu_gyro[k], self.imu_acc[k]
+            msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, g)
+            msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = map(float, a)
+            self.bag.write(IMU_TOPIC, msg, msg.header.stamp)
+            self.imu_next += 1
+
+    def write_image(self, stamp_ns, image):
+        self._write_imu_until(stamp_ns)
+        msg = self._Image()
+        msg.header.seq = self.image_seq
+        msg.header.stamp = ros_time(stamp_ns)
+        msg.header.frame_id = CAM_FRAME
+        msg.height, msg.width = image.shape
+        msg.encoding = "mono8"
+        msg.is_bigendian = 0
+        msg.step = image.shape[1]
+        msg.data = np.ascontiguousarray(image).tobytes()
+        self.bag.write(IMAGE_TOPIC, msg, msg.header.stamp)
+        self.image_seq += 1
+
+    def close(self):
+        if self.imu_ns is not None:
+            self._write_imu_until(np.iinfo(np.int64).max)
+        self.bag.close()
+
+
+class AslWriter:
+    """EuRoC ASL layout: mav0/{cam0,imu0,state_groundtruth_estimate0}/..."""
+
+    def __init__(self, root, camera):
+        self.root = os.path.join(str(root), "mav0")
+        self.cam_dir = os.path.join(self.root, "cam0")
+        os.makedirs(os.path.join(self.cam_dir, "data"), exist_ok=True)
+        os.makedirs(os.path.join(self.root, "imu0"), exist_ok=True)
+        os.makedirs(os.path.join(self.root, "state_groundtruth_estimate0"), exist_ok=True)
+        with open(os.path.join(self.root, "body.yaml"), "w") as f:
+            f.write("%YAML:1.0\ncomment: td_vio simulated MAV (EuRoC-like)\n")
+        write_cam_sensor_yaml(os.path.join(self.cam_dir, "sensor.yaml"), camera)
+        shutil.copyfile(imu0_yaml(), os.path.join(self.root, "imu0", "sensor.yaml"))
+        self.cam_csv = open(os.path.join(self.cam_dir, "data.csv"), "w")
+        self.cam_csv.write("#timestamp [ns],filename\n")
+
+    def write_image(self, stamp_ns, image):
+        name = "%d.png" % stamp_ns
+        cv2.imwrite(os.path.join(self.cam_dir, "data", name), image,
+                    [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        self.cam_csv.write("%d,%s\n" % (stamp_ns, name))
+
+    def write_imu(self, imu_ns, gyro, acc):
+        with open(os.path.join(self.root, "imu0", "data.csv"), "w") as f:
+            f.write("#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+                    "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n")
+            for k in range(len(imu_ns)):
+                f.write("%d,%s\n" % (imu_ns[k], ",".join(repr(float(x)) for x in
+                                                         (*gyro[k], *acc[k]))))
+
+    def write_groundtruth(self, ns, p_w_b, R_w_b, v_w, bias_gyro, bias_acc):
+        write_gt_csv(os.path.join(self.root, "state_groundtruth_estimate0", "data.csv"),
+                     ns, p_w_b, R_w_b, v_w, bias_gyro, bias_acc)
+        with open(os.path.join(self.root, "state_groundtruth_estimate0", "sensor.yaml"), "w") as f:
+            f.write("%YAML:1.0\nsensor_type: visual-inertial\n"
+                    "comment: td_vio simulator ground truth (exact, from the trajectory spline)\n"
+                    "T_BS:\n  cols: 4\n  rows: 4\n  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,\n"
+                    "         0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]\n")
+
+    def close(self):
+        self.cam_csv.close()
+
+
+def write_cam_sensor_yaml(path, camera):
+    T = camera.T_b_c.ravel()
+    with open(path, "w") as f:
+        f.write("%%YAML:1.0\n# td_vio simulated camera (EuRoC cam0 optics)\n"
+                "sensor_type: camera\ncomment: td_vio simulator cam0\n\n"
+                "T_BS:\n  cols: 4\n  rows: 4\n  data: [%s]\n\n" % ", ".join(repr(float(x)) for x in T))
+        f.write("rate_hz: %g\nresolution: [%d, %d]\ncamera_model: pinhole\n"
+                "intrinsics: [%r, %r, %r, %r] #fu, fv, cu, cv\n"
+                "distortion_model: radial-tangential\ndistortion_coefficients: [%r, %r, %r, %r]\n"
+                % (camera.rate_hz, camera.width, camera.height, camera.fx, camera.fy,
+                   camera.cx, camera.cy, camera.k1, camera.k2, camera.p1, camera.p2))
+
+
+def write_gt_csv(path, ns, p_w_b, R_w_b, v_w, bias_gyro, bias_acc):
+    q = so3.matrix_to_quat(R_w_b)
+    with open(path, "w") as f:
+        f.write("#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], "
+                "q_RS_y [], q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], "
+                "b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], "
+                "b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]\n")
+        for k in range(len(ns)):
+            vals = (*p_w_b[k], q[k, 3], q[k, 0], q[k, 1], q[k, 2], *v_w[k], *bias_gyro[k], *bias_acc[k])
+            f.write("%d,%s\n" % (ns[k], ",".join("%.9f" % x for x in vals)))
+
+
+def write_tum(path, ns, p_w_b, R_w_b):
+    q = so3.matrix_to_quat(R_w_b)
+    with open(path, "w") as f:
+        f.write("# timestamp(s) tx ty tz qx qy qz qw (body = IMU frame, true times)\n")
+        for k in range(len(ns)):
+            f.write("%d.%09d %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n"
+                    % (ns[k] // 1_000_000_000, ns[k] % 1_000_000_000, *p_w_b[k], *q[k]))
+
+
+def write_td_csv(path, stamp_ns, first_row_ns, mid_row_ns, td):
+    with open(path, "w") as f:
+        f.write("#frame,stamp_ns,t_first_row_ns,t_mid_row_ns,td_s\n")
+        for i in range(len(stamp_ns)):
+            f.write("%d,%d,%d,%d,%.9f\n" % (i, stamp_ns[i], first_row_ns[i], mid_row_ns[i], td[i]))
+
+
+def _cv_matrix(name, M):
+    rows, cols = M.shape
+    data = ", ".join("%.12g" % x for x in M.ravel())
+    return "%s: !!opencv-matrix\n   rows: %d\n   cols: %d\n   dt: d\n   data: [%s]\n" % (name, rows, cols, data)
+
+
+def write_vins_yaml(path, camera, rolling_shutter, readout_time, output_path="~/output/"):
+    R_b_c, p_b_c = camera.T_b_c[:3, :3], camera.T_b_c[:3, 3:4]
+    text = "%YAML:1.0\n\n"
+    text += "# td_vio simulator: VINS-Mono configuration for this camera\n"
+    text += 'imu_topic: "/imu0"\nimage_topic: "/cam0/image_raw"\n'
+    text += 'output_path: "%s"\n\n' % output_path
+    text += ("model_type: PINHOLE\ncamera_name: camera\nimage_width: %d\nimage_height: %d\n"
+             % (camera.width, camera.height))
+    text += ("distortion_parameters:\n   k1: %.12g\n   k2: %.12g\n   p1: %.12g\n   p2: %.12g\n"
+             % (camera.k1, camera.k2, camera.p1, camera.p2))
+    text += ("projection_parameters:\n   fx: %.12g\n   fy: %.12g\n   cx: %.12g\n   cy: %.12g\n\n"
+             % (camera.fx, camera.fy, camera.cx, camera.cy))
+    text += "# camera to IMU: R_b_c, p_b_c (EuRoC cam0 T_BS)\nestimate_extrinsic: 0\n"
+    text += _cv_matrix("extrinsicRotation", R_b_c)
+    text += _cv_matrix("extrinsicTranslation", p_b_c)
+    text += ("\nmax_cnt: 150\nmin_dist: 30\nfreq: 10\nF_threshold: 1.0\nshow_track: 0\n"
+             "equalize: 1\nfisheye: 0\n\n"
+             "max_solver_time: 0.04\nmax_num_iterations: 8\nkeyframe_parallax: 10.0\n\n"
+             "acc_n: 0.08\ngyr_n: 0.004\nacc_w: 0.00004\ngyr_w: 2.0e-6\ng_norm: 9.81\n\n"
+             "loop_closure: 0\nload_previous_pose_graph: 0\nfast_relocalization: 0\n"
+             'pose_graph_save_path: "%spose_graph/"\nsave_image: 0\n\n'
+             "estimate_td: 1\ntd: 0.0\n\n"
+             "rolling_shutter: %d\nrolling_shutter_tr: %.6g\n\n"
+             "visualize_imu_forward: 0\nvisualize_camera_size: 0.4\n"
+             % (output_path, 1 if rolling_shutter else 0, readout_time if rolling_shutter else 0))
+    with open(path, "w") as f:
+        f.write(text)
