@@ -16,6 +16,14 @@ import cv2
 NEAR = 1e-3
 
 
+def row_times(t_first, readout_time, height):
+    """Capture time of every row: row r at t_first + r * tr / H (a single time
+    for a global shutter, readout_time 0)."""
+    if readout_time <= 0:
+        return np.array([float(t_first)])
+    return float(t_first) + np.arange(height) * (float(readout_time) / height)
+
+
 def _lut_table(values, dtype=np.float32):
     tab = np.zeros(256, dtype)
     tab[:len(values)] = values
@@ -27,7 +35,7 @@ def _lut(idx_u8, table):
 
 
 class Renderer:
-    def __init__(self, camera, scene):
+    def __init__(self, camera, scene, lod_bias=0.5):
         self.camera, self.scene = camera, scene
         x, y, fp = camera.rays()
         self.xn = x.astype(np.float32)
@@ -60,7 +68,9 @@ class Renderer:
         self.t_ou = _lut_table(s.ou)
         self.t_ov = _lut_table(s.ov)
         self.t_shade = _lut_table(s.shade)
-        self.t_dens = _lut_table(np.log2(s.density))
+        # lod_bias 0.5: textures are prefiltered over ~1.4 pixels, like a real
+        # lens and pixel aperture; without it point sampling jitters edges by 0.1 px
+        self.t_dens = _lut_table(np.log2(s.density) + lod_bias)
         self.t_tilebase = _lut_table(s.tile * at.n_levels, np.uint8)
         # (tile, level) tables, index tile*n_levels + level; the -0.5 puts texel
         # centres at integer atlas coordinates (cv2.remap convention)

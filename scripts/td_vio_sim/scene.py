@@ -20,8 +20,23 @@ TEXTURE_FILES = ["brick.png", "grass.png", "gravel.png", "horse.png", "coffee.pn
                  "hubble_deep_field.jpg"]
 
 
+def _imread_quiet(path):
+    """cv2.imread without libpng's warnings about the photos' sRGB profiles."""
+    import os
+    import sys
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            return cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def load_texture(path, size=TILE):
-    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    img = _imread_quiet(path)
     if img is None:
         raise FileNotFoundError("cannot read texture %s" % path)
     h, w = img.shape
@@ -191,3 +206,18 @@ def build_scene(rng, positions, cfg, textures=None):
                         props.append(_face(axis, tile, btile_m, rng, _SHADE[(axis, side)]))
                 break
     return Scene(lo, hi, boxes, props, atlas)
+
+
+def simple_scene(room_lo, room_hi, tiles, tile_m=1.0, boxes=(), face_tiles=None):
+    """Deterministic scene (tests, calibration targets): texture offsets zero,
+    unit shading; face_tiles optionally gives the tile index of every face."""
+    boxes = [(np.asarray(lo, float), np.asarray(hi, float)) for lo, hi in boxes]
+    n_faces = 6 + 6 * len(boxes)
+    props = []
+    for f in range(n_faces):
+        axis = (f % 6) // 2
+        tile = 0 if face_tiles is None else int(face_tiles[f])
+        s = 1.0 / tile_m
+        props.append(dict(axis=axis, tile=tile, su=s, sv=-s if axis != 2 else s,
+                          ou=0.0, ov=0.0, shade=1.0))
+    return Scene(room_lo, room_hi, boxes, props, TextureAtlas(list(tiles)))

@@ -12,7 +12,7 @@ from . import scenario as scenario_mod
 from . import trajectory as traj_mod
 from .camera import load_euroc_cam0
 from .imu import add_noise, euroc_imu_noise, ideal_imu
-from .render import Renderer
+from .render import Renderer, row_times
 from .scene import build_scene
 from .sensor import Sensor
 from .timeoffset import TD_LIMIT, td_per_frame
@@ -114,10 +114,7 @@ class Simulation:
 
     def frame_row_times(self, i):
         """True capture time (relative s) of every image row of frame i."""
-        t0 = self.frame_t[i]
-        if not self.rolling:
-            return np.array([t0])
-        return t0 + self.row_offset(np.arange(self.camera.height))
+        return row_times(self.frame_t[i], self.readout, self.camera.height)
 
     def radiance(self, i):
         if self.renderer is None:
