@@ -1,6 +1,7 @@
-# Rolling-shutter phone case: 30 ms readout, +60 ms offset, on EuRoC V1_03's
-# fast flight (up to 2 m/s and 2 rad/s).
-description: V1_03-like rolling shutter (tr 30 ms) with a constant +60 ms time offset
+# Rolling-shutter phone case on a fast flight: EuRoC V1_03_difficult (up to
+# 2 m/s and 2 rad/s), 30 ms readout (row r at t0 + r * 30 ms / 480), constant
+# +60 ms offset, some exposure changes.
+description: "V1_03-like, rolling shutter tr 30 ms, td +60 ms"
 trajectory:
   type: euroc
   sequence: V1_03_difficult
@@ -9,6 +10,8 @@ trajectory:
 camera:
   shutter: rolling
   readout_time: 0.030
+  exposure_variation: 0.15
+  exposure_period: 7.0
 td:
   profile: constant
   value: 0.060

@@ -1,0 +1,14 @@
+# V1_01-like: EuRoC V1_01_easy flight (starts standing still), EuRoC cam0
+# global shutter, constant camera-IMU time offset td = 0.120 s
+# (recorded image stamp = true capture time - td).
+description: "V1_01-like, global shutter, td +120 ms"
+trajectory:
+  type: euroc
+  sequence: V1_01_easy
+  start: 0.5
+  duration: 60.0
+camera:
+  shutter: global
+td:
+  profile: constant
+  value: 0.120
