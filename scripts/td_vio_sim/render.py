@@ -16,6 +16,22 @@ import cv2
 NEAR = 1e-3
 
 
+def _keep_freed_memory():
+    """Each frame allocates ~20 MB of 1-3 MB temporaries. glibc serves blocks
+    that large with mmap and returns them on free, so every frame page-faults
+    them in again (measured: 5000 faults and ~12 ms of system time per frame).
+    Raising the mmap and trim thresholds keeps them in the heap for reuse;
+    the footprint stays constant, it does not grow with the sequence."""
+    try:
+        import ctypes
+        libc = ctypes.CDLL("libc.so.6")
+        M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+        libc.mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024)
+        libc.mallopt(M_TRIM_THRESHOLD, 256 * 1024 * 1024)
+    except (OSError, AttributeError):
+        pass
+
+
 def row_times(t_first, readout_time, height):
     """Capture time of every row: row r at t_first + r * tr / H (a single time
     for a global shutter, readout_time 0)."""
@@ -36,6 +52,7 @@ def _lut(idx_u8, table):
 
 class Renderer:
     def __init__(self, camera, scene, lod_bias=0.5):
+        _keep_freed_memory()
         self.camera, self.scene = camera, scene
         x, y, fp = camera.rays()
         self.xn = x.astype(np.float32)

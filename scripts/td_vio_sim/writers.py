@@ -91,8 +91,10 @@ class AslWriter:
 
     def write_image(self, stamp_ns, image):
         name = "%d.png" % stamp_ns
+        # EuRoC's PNGs are stored uncompressed (362 kB each); it is also the
+        # fastest encoding
         cv2.imwrite(os.path.join(self.cam_dir, "data", name), image,
-                    [cv2.IMWRITE_PNG_COMPRESSION, 1])
+                    [cv2.IMWRITE_PNG_COMPRESSION, 0])
         self.cam_csv.write("%d,%s\n" % (stamp_ns, name))
 
     def write_imu(self, imu_ns, gyro, acc):
