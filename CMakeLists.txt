@@ -1,0 +1,84 @@
+cmake_minimum_required(VERSION 3.10)
+project(td_vio CXX)
+
+# Release with -O2 unless the user asks otherwise.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options(-Wall -Wextra)
+
+find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs std_msgs)
+find_package(Eigen3 REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES td_vio_core td_vio_ros
+  CATKIN_DEPENDS roscpp rosbag sensor_msgs std_msgs
+)
+
+# --- ROS-free core: IMU, config, io (estimator, initialiser and tracker join it)
+add_library(td_vio_core
+  src/imu/midpoint_integration.cpp
+  src/imu/preintegration.cpp
+  src/imu/imu_buffer.cpp
+  src/imu/propagation_cache.cpp
+  src/config/vins_config.cpp
+  src/io/euroc_csv.cpp
+)
+target_include_directories(td_vio_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  ${EIGEN3_INCLUDE_DIR})
+target_link_libraries(td_vio_core PUBLIC Ceres::ceres ${OpenCV_LIBS})
+
+# --- ROS adapters: the only code that includes ROS headers
+add_library(td_vio_ros
+  src/ros/imu_conversions.cpp
+)
+target_include_directories(td_vio_ros PUBLIC ${catkin_INCLUDE_DIRS})
+target_link_libraries(td_vio_ros PUBLIC td_vio_core ${catkin_LIBRARIES})
+add_dependencies(td_vio_ros ${catkin_EXPORTED_TARGETS})
+
+# --- Tools
+add_executable(td_vio_imu_replay src/tools/imu_replay.cpp)
+target_link_libraries(td_vio_imu_replay td_vio_core)
+
+add_executable(td_vio_bench_propagation_cache src/benchmark/propagation_cache_benchmark.cpp)
+target_link_libraries(td_vio_bench_propagation_cache td_vio_core)
+target_compile_definitions(td_vio_bench_propagation_cache PRIVATE
+  TD_VIO_DEFAULT_IMU="${CMAKE_CURRENT_SOURCE_DIR}/test/data/euroc_v1_01/imu0.csv")
+
+install(TARGETS td_vio_core td_vio_ros
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
+install(TARGETS td_vio_imu_replay td_vio_bench_propagation_cache
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/td_vio/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+# --- Tests (catkin_make run_tests / colcon test)
+if(CATKIN_ENABLE_TESTING)
+  # Real data shipped with the package and, when present, the shared EuRoC data beside the repository.
+  set(TD_VIO_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/test/data)
+  set(TD_VIO_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+  macro(td_vio_gtest name)
+    catkin_add_gtest(${name} ${ARGN})
+    target_link_libraries(${name} td_vio_core gtest_main)
+    target_compile_definitions(${name} PRIVATE
+      TD_VIO_TEST_DATA="${TD_VIO_TEST_DATA}" TD_VIO_SOURCE_DIR="${TD_VIO_SOURCE_DIR}")
+  endmacro()
+  td_vio_gtest(test_midpoint_integration test/imu/test_midpoint_integration.cpp)
+  td_vio_gtest(test_preintegration test/imu/test_preintegration.cpp)
+  td_vio_gtest(test_imu_buffer test/imu/test_imu_buffer.cpp)
+  td_vio_gtest(test_propagation_cache test/imu/test_propagation_cache.cpp)
+  td_vio_gtest(test_vins_config test/config/test_vins_config.cpp)
+  td_vio_gtest(test_euroc_csv test/io/test_euroc_csv.cpp)
+  td_vio_gtest(test_imu_conversions test/ros/test_imu_conversions.cpp)
+  target_link_libraries(test_imu_conversions td_vio_ros)
+endif()

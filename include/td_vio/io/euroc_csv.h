@@ -1,0 +1,31 @@
+#pragma once
+// Readers for the EuRoC ASL folder layout (mav0/imu0/data.csv and
+// mav0/state_groundtruth_estimate0/data.csv). Stamps are integer nanoseconds
+// in the files and seconds here.
+
+#include "td_vio/imu/imu_types.h"
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace td_vio {
+
+class DataError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct GroundTruthState {
+  double t = 0.0;
+  NavState x;
+};
+
+// #timestamp [ns], w_x, w_y, w_z [rad/s], a_x, a_y, a_z [m/s^2]
+std::vector<ImuSample> readEurocImuCsv(const std::string& path);
+
+// #timestamp, p_x, p_y, p_z, q_w, q_x, q_y, q_z, v_x, v_y, v_z,
+// bw_x, bw_y, bw_z, ba_x, ba_y, ba_z
+std::vector<GroundTruthState> readEurocGroundTruthCsv(const std::string& path);
+
+}  // namespace td_vio

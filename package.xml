@@ -1,0 +1,28 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>td_vio</name>
+  <version>0.1.0</version>
+  <description>
+    Monocular visual-inertial odometry with a per-frame camera-IMU time offset that also absorbs
+    rolling-shutter readout; a drop-in replacement for VINS-Mono (same YAML, topics and files).
+  </description>
+  <maintainer email="td_vio@example.com">td_vio developers</maintainer>
+  <license>GPLv3</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <depend>eigen</depend>
+  <depend>libceres-dev</depend>
+  <depend>libopencv-dev</depend>
+  <depend>roscpp</depend>
+  <depend>rosbag</depend>
+  <depend>sensor_msgs</depend>
+  <depend>std_msgs</depend>
+
+  <test_depend>gtest</test_depend>
+  <test_depend>rostest</test_depend>
+  <test_depend>libbenchmark-dev</test_depend>
+
+  <export>
+  </export>
+</package>

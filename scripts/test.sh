@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# Sets td_vio up and runs every test: the C++ gtests through catkin_make
+# run_tests (judged by catkin_test_results, since run_tests exits 0 on
+# failures), a colcon build of the package, and the Python tests under test/
+# with pytest. Exits non-zero when anything fails; the last line is the total.
+#
+#   bash scripts/test.sh
+#   TD_VIO_SKIP_COLCON=1 bash scripts/test.sh   # skip the colcon build check
+set -uo pipefail
+
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
+start=$(date +%s)
+
+bash "$REPO/scripts/setup.sh" || { echo "td_vio tests: setup failed"; exit 1; }
+
+status=0
+WS="$REPO/.ws"
+rm -rf "$WS/build/test_results"
+echo "td_vio tests: building and running the gtests (catkin_make run_tests)"
+if ! (cd "$WS" && catkin_make run_tests -j2 -DPYTHON_EXECUTABLE=/usr/bin/python3 > "$WS/run_tests.log" 2>&1); then
+  tail -n 60 "$WS/run_tests.log"
+  echo "td_vio tests: building the tests failed (log: $WS/run_tests.log)"
+  status=1
+fi
+grep -E '^\[( +OK|  FAILED|  PASSED) ' "$WS/run_tests.log" | grep -v '^\[       OK' || true
+(cd "$WS" && catkin_test_results build/test_results) || status=1
+
+if [ "${TD_VIO_SKIP_COLCON:-0}" != "1" ]; then
+  echo "td_vio tests: colcon build"
+  CWS="$REPO/.ws_colcon"
+  mkdir -p "$CWS/src"
+  [ -L "$CWS/src/td_vio" ] || ln -sfn "$REPO" "$CWS/src/td_vio"
+  if (cd "$CWS" && colcon build --cmake-args -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+        > "$CWS/colcon.log" 2>&1); then
+    echo "td_vio tests: colcon build ok"
+    colcon_ok=1
+  else
+    tail -n 40 "$CWS/colcon.log"
+    echo "td_vio tests: colcon build failed (log: $CWS/colcon.log)"
+    colcon_ok=0
+    status=1
+  fi
+fi
+
+py_passed=0
+py_failed=0
+if find "$REPO/test" -name 'test_*.py' | grep -q .; then
+  echo "td_vio tests: pytest"
+  "$REPO/.venv/bin/python" -m pytest "$REPO/test" -q -p no:cacheprovider --junitxml="$WS/pytest.xml"
+  rc=$?
+  if [ $rc -ne 0 ] && [ $rc -ne 5 ]; then status=1; fi
+fi
+
+# One total over all runners (gtest XML counted once per test case).
+read -r passed failed < <(/usr/bin/python3 - "$WS/build/test_results" "$WS/pytest.xml" <<'PY'
+import glob, os, sys
+import xml.etree.ElementTree as ET
+files = glob.glob(os.path.join(sys.argv[1], "**", "gtest-*.xml"), recursive=True)
+if os.path.exists(sys.argv[2]):
+    files.append(sys.argv[2])
+passed = failed = 0
+for f in files:
+    try:
+        root = ET.parse(f).getroot()
+    except ET.ParseError:
+        failed += 1
+        continue
+    for case in root.iter("testcase"):
+        if case.find("failure") is not None or case.find("error") is not None:
+            failed += 1
+        elif case.find("skipped") is None and case.get("status", "run") != "notrun":
+            passed += 1
+print(passed, failed)
+PY
+)
+rm -f "$WS/pytest.xml"
+if [ "${passed:-0}" -eq 0 ]; then
+  echo "td_vio tests: no test ran"
+  status=1
+fi
+[ "${failed:-0}" -eq 0 ] || status=1
+echo "td_vio tests: finished in $(( $(date +%s) - start )) s, exit $status"
+echo "td_vio: ${passed:-0} passed, ${failed:-0} failed"
+exit $status

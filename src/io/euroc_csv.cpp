@@ -1,0 +1,96 @@
+#include "td_vio/io/euroc_csv.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace td_vio {
+
+namespace {
+
+// Parses one comma-separated row of numbers; the first column is integer ns.
+std::vector<double> parseRow(const std::string& line, const std::string& path, size_t line_no,
+                             size_t columns, long long* stamp_ns) {
+  std::vector<double> values;
+  std::stringstream ss(line);
+  std::string cell;
+  size_t col = 0;
+  while (std::getline(ss, cell, ',')) {
+    const char* begin = cell.c_str();
+    char* end = nullptr;
+    errno = 0;
+    if (col == 0) {
+      *stamp_ns = std::strtoll(begin, &end, 10);
+    } else {
+      values.push_back(std::strtod(begin, &end));
+    }
+    while (end && (*end == ' ' || *end == '\r')) ++end;
+    if (end == begin || errno != 0 || (end && *end != '\0'))
+      throw DataError(path + ":" + std::to_string(line_no) + ": column " + std::to_string(col + 1) +
+                      " is not a number: '" + cell + "'");
+    ++col;
+  }
+  if (col != columns)
+    throw DataError(path + ":" + std::to_string(line_no) + ": expected " + std::to_string(columns) +
+                    " columns, found " + std::to_string(col));
+  for (double v : values)
+    if (!std::isfinite(v))
+      throw DataError(path + ":" + std::to_string(line_no) + ": value is NaN or inf");
+  return values;
+}
+
+template <typename RowFn>
+void readRows(const std::string& path, size_t columns, RowFn fn) {
+  std::ifstream in(path);
+  if (!in) throw DataError(path + ": cannot open");
+  std::string line;
+  size_t line_no = 0;
+  long long last_ns = 0;
+  bool first = true;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#' || line == "\r") continue;
+    long long ns = 0;
+    const std::vector<double> v = parseRow(line, path, line_no, columns, &ns);
+    if (!first && ns <= last_ns)
+      throw DataError(path + ":" + std::to_string(line_no) + ": timestamp " + std::to_string(ns) +
+                      " is not after the previous one " + std::to_string(last_ns));
+    first = false;
+    last_ns = ns;
+    fn(static_cast<double>(ns) * 1e-9, v);
+  }
+  if (first) throw DataError(path + ": no data rows");
+}
+
+}  // namespace
+
+std::vector<ImuSample> readEurocImuCsv(const std::string& path) {
+  std::vector<ImuSample> out;
+  readRows(path, 7, [&](double t, const std::vector<double>& v) {
+    ImuSample s;
+    s.t = t;
+    s.gyr = Eigen::Vector3d(v[0], v[1], v[2]);
+    s.acc = Eigen::Vector3d(v[3], v[4], v[5]);
+    out.push_back(s);
+  });
+  return out;
+}
+
+std::vector<GroundTruthState> readEurocGroundTruthCsv(const std::string& path) {
+  std::vector<GroundTruthState> out;
+  readRows(path, 17, [&](double t, const std::vector<double>& v) {
+    GroundTruthState g;
+    g.t = t;
+    g.x.p_w_b = Eigen::Vector3d(v[0], v[1], v[2]);
+    g.x.q_w_b = Eigen::Quaterniond(v[3], v[4], v[5], v[6]).normalized();
+    g.x.v_w_b = Eigen::Vector3d(v[7], v[8], v[9]);
+    g.x.bg = Eigen::Vector3d(v[10], v[11], v[12]);
+    g.x.ba = Eigen::Vector3d(v[13], v[14], v[15]);
+    out.push_back(g);
+  });
+  return out;
+}
+
+}  // namespace td_vio
