@@ -123,11 +123,16 @@ def synthetic(seed, duration, speed=1.0, rotation_rate=1.0, center=(0.0, 0.0, 1.
         return p, R_w_c
 
     rng_yaw0 = rng.uniform(0, 2 * np.pi)
-    p, R = sample(1.0, 1.0)
-    v = np.linalg.norm(np.diff(p, axis=0), axis=1) / 0.005
-    w = np.linalg.norm(so3.log(np.swapaxes(R[:-1], 1, 2) @ R[1:]), axis=1) / 0.005
-    sp = speed / np.sqrt(np.mean(v ** 2))
-    sr = rotation_rate / np.sqrt(np.mean(w ** 2))
+    # Scaling the frequencies scales speed and rate, but also changes which part
+    # of the signals falls in the window: iterate to match the RMS on the window.
+    inside = (t >= 0.0) & (t <= duration)
+    sp = sr = 1.0
+    for _ in range(6):
+        p, R = sample(sp, sr)
+        v = np.linalg.norm(np.diff(p, axis=0), axis=1)[inside[1:]] / 0.005
+        w = np.linalg.norm(so3.log(np.swapaxes(R[:-1], 1, 2) @ R[1:]), axis=1)[inside[1:]] / 0.005
+        sp *= speed / np.sqrt(np.mean(v ** 2))
+        sr *= rotation_rate / np.sqrt(np.mean(w ** 2))
     p, R_w_c = sample(sp, sr)
     # the camera is mounted like EuRoC's cam0: R_w_b = R_w_c R_b_c^T
     from .camera import load_euroc_cam0
