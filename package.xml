@@ -19,9 +19,14 @@
   <depend>sensor_msgs</depend>
   <depend>std_msgs</depend>
 
+  <!-- Simulator and evaluation scripts (Python) -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+
   <test_depend>gtest</test_depend>
-  <test_depend>rostest</test_depend>
-  <test_depend>libbenchmark-dev</test_depend>
+  <test_depend>python3-pytest</test_depend>
 
   <export>
   </export>

@@ -19,7 +19,7 @@ APT_PACKAGES=(
   pluginlib-dev libtf2-ros-dev python3-tf2-ros libtf2-eigen-dev tf-tools
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure
   libcv-bridge-dev libimage-transport-dev libceres-dev libopencv-dev libeigen3-dev
-  python3-rosbag python3-rostest python3-roslaunch libgtest-dev libbenchmark-dev
+  python3-rosbag python3-rostest python3-roslaunch libgtest-dev
   colcon python3-colcon-ros python3-colcon-cmake python3-colcon-test-result python3-colcon-output
   python3-colcon-parallel-executor python3-colcon-package-information
   python3-colcon-package-selection python3-colcon-recursive-crawl python3-colcon-bash
