@@ -5,7 +5,7 @@ description: "CI: 20 s V1_01-like, global shutter, td 0"
 trajectory:
   type: euroc
   sequence: V1_01_easy
-  start: 0.5
+  start: 1.0
   duration: 20.0
 camera:
   shutter: global

@@ -5,7 +5,7 @@ description: "V1_01-like, global shutter, td 0"
 trajectory:
   type: euroc
   sequence: V1_01_easy
-  start: 0.5
+  start: 1.0
   duration: 60.0
 camera:
   shutter: global

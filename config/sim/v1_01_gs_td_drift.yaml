@@ -4,7 +4,7 @@ description: "V1_01-like, global shutter, td 20 ms + 1 ms/s drift"
 trajectory:
   type: euroc
   sequence: V1_01_easy
-  start: 0.5
+  start: 1.0
   duration: 60.0
 td:
   profile: linear

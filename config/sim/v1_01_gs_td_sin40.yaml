@@ -4,7 +4,7 @@ description: "V1_01-like, global shutter, td 40 +- 25 ms sinusoid (12 s) + 1 ms 
 trajectory:
   type: euroc
   sequence: V1_01_easy
-  start: 0.5
+  start: 1.0
   duration: 60.0
 td:
   profile: sinusoid

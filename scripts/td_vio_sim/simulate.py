@@ -23,8 +23,11 @@ from . import writers
 TD_MARGIN = 0.25
 
 
-def make_trajectory(sc, seed):
+def make_trajectory(sc, seed, readout_time=0.0):
+    """Body trajectory covering the image span [start, start + duration] plus
+    TD_MARGIN on both sides (and the last frame's readout) for the IMU."""
     tr = sc["trajectory"]
+    extra = 2 * TD_MARGIN + readout_time
     if tr["type"] == "euroc":
         path = traj_mod.euroc_gt_file(tr["sequence"])
         knot = tr["knot_dt"]
@@ -35,8 +38,9 @@ def make_trajectory(sc, seed):
                 t = [float(line.split()[0]) for line, _ in zip(
                     (l for l in f if l.strip() and not l.startswith("#")), range(200))]
             knot = max(0.05, 2.0 * float(np.median(np.diff(t))))
-        return traj_mod.from_euroc(tr["sequence"], tr["start"], tr["duration"], knot)
-    return traj_mod.synthetic(seed, tr["duration"], tr["speed"], tr["rotation_rate"],
+        duration = None if tr["duration"] is None else tr["duration"] + extra
+        return traj_mod.from_euroc(tr["sequence"], tr["start"] - TD_MARGIN, duration, knot)
+    return traj_mod.synthetic(seed, tr["duration"] + extra, tr["speed"], tr["rotation_rate"],
                               tr["center"], tr["extent"], tr["knot_dt"] or 0.05)
 
 
@@ -50,7 +54,10 @@ class Simulation:
         self.seed = int(seed)
         ss = np.random.SeedSequence(self.seed)
         rng_traj, rng_scene, rng_imu, rng_td, rng_img = [np.random.default_rng(s) for s in ss.spawn(5)]
-        self.traj = make_trajectory(sc, int(rng_traj.integers(2 ** 31)))
+        cs = sc["camera"]
+        self.rolling = cs["shutter"] == "rolling"
+        self.readout = cs["readout_time"] if self.rolling else 0.0
+        self.traj = make_trajectory(sc, int(rng_traj.integers(2 ** 31)), self.readout)
         cam = load_euroc_cam0()
         cam.rate_hz = sc["camera"]["rate_hz"]
         if sc["camera"]["scale"] < 1.0:
@@ -74,16 +81,15 @@ class Simulation:
             rng_imu, gyro, acc, imu_dt_ns * 1e-9, noise, sc["imu"]["bias_gyro"],
             sc["imu"]["bias_acc"], enabled=sc["imu"]["noise"])
 
-        # frames: first-row capture times on the camera grid
-        cs = sc["camera"]
-        self.rolling = cs["shutter"] == "rolling"
-        self.readout = cs["readout_time"] if self.rolling else 0.0
+        # frames: first-row capture times on the camera grid, TD_MARGIN after the
+        # first IMU sample; `duration` s of images (60 s at 20 Hz: 1200 frames)
         cam_dt_ns = int(round(1e9 / cs["rate_hz"]))
-        first = t0_ns + int(TD_MARGIN * 1e9)
-        last = self.imu_ns[-1] - int((TD_MARGIN + self.readout) * 1e9)
-        if last < first:
+        first = t0_ns + int(round(TD_MARGIN * 1e9))
+        last_allowed = self.imu_ns[-1] - int(round((TD_MARGIN + self.readout) * 1e9))
+        n_frames = int(np.floor((T.duration - 2 * TD_MARGIN - self.readout) * cs["rate_hz"] + 1e-6))
+        n_frames = min(n_frames, (last_allowed - first) // cam_dt_ns + 1)
+        if n_frames < 1:
             raise ValueError("trajectory window too short for any frame")
-        n_frames = (last - first) // cam_dt_ns + 1
         self.frame_ns = first + cam_dt_ns * np.arange(n_frames, dtype=np.int64)
         self.frame_t = self.rel(self.frame_ns)
         self.mid_ns = self.frame_ns + int(round(self.row_offset(cam.height // 2) * 1e9))
@@ -143,8 +149,8 @@ def run(sc, seed, out_dir, duration=None, write_bag=True, write_asl=True, progre
     cam = sim.camera
     n = len(sim.frame_ns)
     log = (lambda *a: print(*a, flush=True)) if progress else (lambda *a: None)
-    log("td_vio_simulate: %s seed %d: %s %.1f s, %d frames %dx%d %s shutter%s, %d IMU samples"
-        % (sc["name"], seed, sim.traj.name, sim.traj.duration, n, cam.width, cam.height,
+    log("td_vio_simulate: %s seed %d: %s, %d frames %dx%d (%.1f s) %s shutter%s, %d IMU samples"
+        % (sc["name"], seed, sim.traj.name, n, cam.width, cam.height, n / cam.rate_hz,
            "rolling" if sim.rolling else "global",
            " (tr %.1f ms)" % (sim.readout * 1e3) if sim.rolling else "", len(sim.imu_ns)))
 
@@ -189,7 +195,7 @@ def run(sc, seed, out_dir, duration=None, write_bag=True, write_asl=True, progre
     fps = n / el if el > 0 else float("inf")
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     info = dict(name=sc["name"], seed=int(seed), frames=int(n), imu_samples=int(len(sim.imu_ns)),
-                duration_s=float(sim.traj.duration), fps=float(fps),
+                duration_s=float(n / cam.rate_hz), imu_duration_s=float(sim.traj.duration), fps=float(fps),
                 render_fps=float(n / t_render) if t_render > 0 else None,
                 setup_s=float(t_loop - t_start), total_s=float(time.time() - t_start),
                 peak_rss_mb=float(peak_mb), td_min=float(sim.td.min()), td_max=float(sim.td.max()),

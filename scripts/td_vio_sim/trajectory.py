@@ -60,8 +60,32 @@ def _fit(t_samples, p_samples, R_at, t_begin, t_end, knot_dt, degree=5):
     return pos, rot
 
 
-def from_euroc(sequence, start=0.0, duration=None, knot_dt=0.1):
-    """Window [start, start+duration] s after the first ground-truth sample."""
+def _hold_leading_standstill(t, p, q, pos_tol=0.02, rot_tol=np.radians(1.0), blend=0.5):
+    """EuRoC sequences start with the MAV standing on the ground, but the
+    ground truth wobbles there by millimetres and ~0.05 deg (up to 0.03 rad/s
+    of apparent rotation), which would put false motion into the IMU just
+    where estimators initialise from a standstill. Hold the pose exactly still
+    until shortly before take-off (first deviation beyond pos_tol / rot_tol
+    from the initial pose) and blend into the real ground truth over `blend` s."""
+    R = Rotation.from_quat(q)
+    first = t <= t[0] + 0.5
+    p0 = np.median(p[first], axis=0)
+    R0 = R[first].mean()
+    moved = (np.linalg.norm(p - p0, axis=1) > pos_tol) | ((R0.inv() * R).magnitude() > rot_tol)
+    if not moved.any() or t[np.argmax(moved)] < t[0] + 1.0 + blend:
+        return p, q
+    t_move = t[np.argmax(moved)] - 0.2
+    w = np.clip((t - (t_move - blend)) / blend, 0.0, 1.0)
+    w = w * w * (3 - 2 * w)                               # smoothstep: C1 blend
+    p_out = p0 + w[:, None] * (p - p0)
+    rel = (R0.inv() * R).as_rotvec()
+    q_out = (R0 * Rotation.from_rotvec(w[:, None] * rel)).as_quat()
+    return p_out, q_out
+
+
+def from_euroc(sequence, start=0.0, duration=None, knot_dt=0.1, hold_still=True):
+    """Window [start, start+duration] s after the first ground-truth sample.
+    hold_still: make the initial standstill exactly static (see above)."""
     path = euroc_gt_file(sequence)
     t_abs, p, q = load_tum(path)
     t_ref_ns = int(round(t_abs[0] * 1e9))
@@ -78,6 +102,8 @@ def from_euroc(sequence, start=0.0, duration=None, knot_dt=0.1):
     shift_ns = (-(t_ref_ns + int(round(t_begin * 1e9)))) % 1_000_000
     t_begin += shift_ns * 1e-9
     t_end += shift_ns * 1e-9
+    if hold_still:
+        p, q = _hold_leading_standstill(t, p, q)
     rots = Rotation.from_quat(q)
     slerp = Slerp(t, rots)
 

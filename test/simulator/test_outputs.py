@@ -176,7 +176,7 @@ def test_cli_is_deterministic_for_a_seed(tmp_path):
         assert not (tmp_path / name / "mav0").exists()
         outs.append(read_bag(tmp_path / name / "sim.bag"))
     (img_a, imu_a), (img_b, imu_b), (img_c, imu_c) = outs
-    assert len(img_a) == 21
+    assert len(img_a) == 30                    # 1.5 s of images at 20 Hz
     assert all(ta == tb and np.array_equal(a, b) for (ta, a), (tb, b) in zip(img_a, img_b))
     assert imu_a == imu_b
     # another seed: other noise, other scene

@@ -101,7 +101,7 @@ def test_gravity_convention_matches_real_euroc_imu(short_scenario):
     the real ADIS16448 pointed (specific force, body frame)."""
     real = np.loadtxt(shared_data_dir() / "euroc_v101_micro" / "mav0" / "imu0" / "data.csv",
                       delimiter=",", comments="#", skiprows=1, max_rows=600)
-    sc = short_scenario(trajectory={"sequence": "V1_01_easy", "start": 0.5, "duration": 2.0},
+    sc = short_scenario(trajectory={"sequence": "V1_01_easy", "start": 1.0, "duration": 2.0},
                         imu={"noise": False, "bias_gyro": [0, 0, 0], "bias_acc": [0, 0, 0]})
     sim = Simulation(sc, seed=0)
     t_real = (real[:, 0].astype(np.int64) - sim.imu_ns[0]) * 1e-9
@@ -112,4 +112,7 @@ def test_gravity_convention_matches_real_euroc_imu(short_scenario):
     cosang = a_real @ a_sim / np.linalg.norm(a_real) / np.linalg.norm(a_sim)
     # real biases (~0.1 m/s^2) and ground-truth attitude error allow ~1 deg
     assert np.degrees(np.arccos(min(cosang, 1.0))) < 2.0
-    assert np.abs(sim.gyro).max() < 0.02           # rad/s: standing still
+    # the standstill is held exactly (the ground truth's ~0.03 rad/s wobble is
+    # not real motion): noise-free gyro and acceleration vanish
+    assert np.abs(sim.gyro).max() < 1e-3
+    assert np.linalg.norm(sim.kin["a_w"], axis=1).max() < 0.01
