@@ -16,6 +16,8 @@ scene:
 camera:
   shutter: rolling
   readout_time: 0.030
+  exposure_variation: 0.15
+  exposure_period: 6.0
 td:
   profile: constant
   value: 0.060

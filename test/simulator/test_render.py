@@ -147,3 +147,20 @@ def test_simulation_row_times_follow_readout(short_scenario):
     H = sim.camera.height
     np.testing.assert_allclose(rows, sim.frame_t[3] + np.arange(H) * 0.03 / H, atol=1e-12)
     np.testing.assert_allclose((sim.mid_ns - sim.frame_ns) * 1e-9, 0.015, atol=1e-9)
+
+
+def test_scaled_camera_keeps_the_optics(short_scenario):
+    """camera.scale renders a smaller sensor with the same field of view (used
+    for quick experiments): a point projects to the same place in scaled pixel
+    units, u_s = (u + 0.5) s - 0.5."""
+    sc = short_scenario(camera={"scale": 0.25})
+    sim = Simulation(sc, seed=0)
+    full = load_euroc_cam0()
+    cam = sim.camera
+    assert (cam.width, cam.height) == (188, 120)
+    P_c = np.array([[0.3, -0.2, 1.0], [-0.5, 0.4, 2.0], [0.0, 0.0, 3.0]])
+    uv_full, _ = full.project(P_c)
+    uv_s, _ = cam.project(P_c)
+    np.testing.assert_allclose(uv_s, (uv_full + 0.5) * 0.25 - 0.5, atol=1e-9)
+    img = sim.image(0)
+    assert img.shape == (120, 188) and img.dtype == np.uint8 and img.std() > 10
