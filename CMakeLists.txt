@@ -14,7 +14,7 @@ add_compile_options(-Wall -Wextra)
 find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs std_msgs)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc video calib3d highgui)
 
 catkin_package(
   INCLUDE_DIRS include
@@ -28,6 +28,8 @@ add_library(td_vio_core
   src/imu/preintegration.cpp
   src/imu/imu_buffer.cpp
   src/imu/propagation_cache.cpp
+  src/camera/camera_model.cpp
+  src/config/yaml_reader.cpp
   src/config/vins_config.cpp
   src/io/euroc_csv.cpp
 )
@@ -78,6 +80,7 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_gtest(test_imu_buffer test/imu/test_imu_buffer.cpp)
   td_vio_gtest(test_propagation_cache test/imu/test_propagation_cache.cpp)
   td_vio_gtest(test_vins_config test/config/test_vins_config.cpp)
+  td_vio_gtest(test_camera_model test/camera/test_camera_model.cpp)
   td_vio_gtest(test_euroc_csv test/io/test_euroc_csv.cpp)
   td_vio_gtest(test_imu_conversions test/ros/test_imu_conversions.cpp)
   target_link_libraries(test_imu_conversions td_vio_ros)

@@ -1,50 +1,8 @@
 #include "td_vio/config/vins_config.h"
 
-#include <opencv2/core.hpp>
-
-#include <cmath>
+#include "td_vio/config/yaml_reader.h"
 
 namespace td_vio {
-
-namespace {
-
-class YamlReader {
- public:
-  explicit YamlReader(const std::string& path) : path_(path) {
-    try {
-      fs_.open(path, cv::FileStorage::READ);
-    } catch (const cv::Exception& e) {
-      throw ConfigError(path_ + ": cannot be parsed as OpenCV YAML: " + e.what());
-    }
-    if (!fs_.isOpened()) throw ConfigError(path_ + ": cannot open the configuration file");
-  }
-
-  double number(const std::string& key) const {
-    const cv::FileNode node = fs_[key];
-    if (node.empty() || node.isNone()) throw ConfigError(path_ + ": missing required key '" + key + "'");
-    return toNumber(node, key);
-  }
-
-  double number(const std::string& key, double fallback) const {
-    const cv::FileNode node = fs_[key];
-    if (node.empty() || node.isNone()) return fallback;
-    return toNumber(node, key);
-  }
-
- private:
-  double toNumber(const cv::FileNode& node, const std::string& key) const {
-    if (!node.isReal() && !node.isInt())
-      throw ConfigError(path_ + ": key '" + key + "' must be a number");
-    const double v = static_cast<double>(node);
-    if (!std::isfinite(v)) throw ConfigError(path_ + ": key '" + key + "' is not finite");
-    return v;
-  }
-
-  std::string path_;
-  cv::FileStorage fs_;
-};
-
-}  // namespace
 
 ImuConfig loadImuConfig(const std::string& yaml_path) {
   const YamlReader yaml(yaml_path);
