@@ -43,8 +43,13 @@ def load_texture(path, size=TILE):
     s = min(h, w)
     img = img[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
     img = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
-    # Textures repeat on large faces: blend the borders so the tiling seams are
-    # not sharp artificial edges (a cross-fade with the half-shifted copy).
+    # Textures repeat on large faces. Seamless ones (brick, gravel) tile as they
+    # are; for photographs, cross-fade the borders with the half-shifted copy so
+    # the tiling seams are not sharp artificial edges.
+    interior = 0.5 * (np.abs(np.diff(img, axis=0)).mean() + np.abs(np.diff(img, axis=1)).mean())
+    seam = 0.5 * (np.abs(img[0] - img[-1]).mean() + np.abs(img[:, 0] - img[:, -1]).mean())
+    if seam < 1.5 * interior:
+        return img
     img = img.astype(np.float32) / 255.0
     # equal brightness and contrast for all photographs (the Hubble field is
     # nearly black, the horse silhouette nearly binary)

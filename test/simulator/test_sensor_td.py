@@ -87,7 +87,10 @@ def test_motion_blur_averages_the_exposure(short_scenario):
     blurred = scenario.validate(dict(base, camera=dict(base["camera"], motion_blur_time=0.02,
                                                        motion_blur_samples=4)), "<t>")
     sharp_sim, blur_sim = Simulation(base, seed=5), Simulation(blurred, seed=5)
-    i = 20
+    # the frame with the fastest rotation
+    rate = np.linalg.norm(blur_sim.traj.kinematics(blur_sim.frame_t)["omega_b"], axis=1)
+    i = int(np.argmax(rate[5:-5])) + 5
+    assert rate[i] > 2.5
     sharp = sharp_sim.radiance(i)
     blur = blur_sim.radiance(i)
     # the blurred frame is the mean of renders across the 20 ms exposure
@@ -99,5 +102,5 @@ def test_motion_blur_averages_the_exposure(short_scenario):
 
     def gradient_energy(img):
         return np.mean(np.abs(np.diff(img, axis=1))) + np.mean(np.abs(np.diff(img, axis=0)))
-    # 2.5 rad/s over 20 ms smears by ~20 px: clearly less image gradient
+    # > 2.5 rad/s over 20 ms smears by > 20 px: clearly less image gradient
     assert gradient_energy(blur) < 0.8 * gradient_energy(sharp)
