@@ -244,4 +244,14 @@ class Renderer:
         s1 *= frac
         s0 += s1
         s0 *= _lut(face, self.t_shade) * np.float32(1.0 / 255.0)
+        if self.scene.light:
+            light = None
+            for k, phase, amp in self.scene.light:
+                arg = (np.float32(k[0]) * P[0] + np.float32(k[1]) * P[1]
+                       + np.float32(k[2]) * P[2] + np.float32(phase))
+                term = np.cos(arg, out=arg)
+                term *= np.float32(amp)
+                light = term if light is None else light + term
+            light += np.float32(1.0)
+            s0 *= light
         return s0

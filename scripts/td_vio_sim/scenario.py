@@ -38,7 +38,8 @@ SCHEMA = {
         "pillars": (3, int),
         "weak_texture_fraction": (0.15, NUM),
         "texture_tile_m": (1.6, NUM),
-        "clearance": (0.8, NUM),
+        "clearance": (0.8, NUM),              # obstacle-free distance around the path, m
+        "lighting_variation": (0.2, NUM),     # largest relative illumination change (+-)
     },
     "camera": {
         "rate_hz": (20.0, NUM),

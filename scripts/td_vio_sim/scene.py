@@ -43,17 +43,17 @@ def load_texture(path, size=TILE):
     s = min(h, w)
     img = img[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
     img = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
-    # Textures repeat on large faces. Seamless ones (brick, gravel) tile as they
-    # are; for photographs, cross-fade the borders with the half-shifted copy so
-    # the tiling seams are not sharp artificial edges.
-    interior = 0.5 * (np.abs(np.diff(img, axis=0)).mean() + np.abs(np.diff(img, axis=1)).mean())
-    seam = 0.5 * (np.abs(img[0] - img[-1]).mean() + np.abs(img[:, 0] - img[:, -1]).mean())
-    if seam < 1.5 * interior:
-        return img
     img = img.astype(np.float32) / 255.0
     # equal brightness and contrast for all photographs (the Hubble field is
     # nearly black, the horse silhouette nearly binary)
     img = np.clip(0.5 + (img - img.mean()) * (0.2 / max(float(img.std()), 1e-3)), 0.02, 1.0)
+    # Textures repeat on large faces. Seamless ones tile as they are; for
+    # photographs, cross-fade the borders with the half-shifted copy so the
+    # tiling seams are not sharp artificial edges.
+    interior = 0.5 * (np.abs(np.diff(img, axis=0)).mean() + np.abs(np.diff(img, axis=1)).mean())
+    seam = 0.5 * (np.abs(img[0] - img[-1]).mean() + np.abs(img[:, 0] - img[:, -1]).mean())
+    if seam < 1.5 * interior:
+        return img
     shifted = np.roll(img, (size // 2, size // 2), axis=(0, 1))
     ramp = np.abs(np.linspace(-1, 1, size, dtype=np.float32))
     wgt = np.clip((np.maximum(ramp[:, None], ramp[None, :]) - 0.8) / 0.2, 0, 1)
@@ -106,7 +106,11 @@ class Scene:
     Room faces are 0..5 in the order x-min, x-max, y-min, y-max, floor, ceiling;
     box b owns faces 6+6b .. 11+6b in the same order."""
 
-    def __init__(self, room_lo, room_hi, boxes, face_props, atlas):
+    def __init__(self, room_lo, room_hi, boxes, face_props, atlas, light=()):
+        # light: (k_w (3,), phase, amplitude) terms of a world-fixed smooth
+        # illumination 1 + sum a cos(k . p + phase), so a surface point keeps its
+        # brightness while brightness varies across the room
+        self.light = [(np.asarray(k, float), float(ph), float(a)) for k, ph, a in light]
         self.room_lo = np.asarray(room_lo, float)
         self.room_hi = np.asarray(room_hi, float)
         self.boxes = [(np.asarray(lo, float), np.asarray(hi, float)) for lo, hi in boxes]
@@ -210,7 +214,14 @@ def build_scene(rng, positions, cfg, textures=None):
                     for side in range(2):
                         props.append(_face(axis, tile, btile_m, rng, _SHADE[(axis, side)]))
                 break
-    return Scene(lo, hi, boxes, props, atlas)
+    light = []
+    amp = float(cfg.get("lighting_variation", 0.2))
+    for _ in range(2 if amp > 0 else 0):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        wavelength = rng.uniform(3.0, 8.0)
+        light.append((direction * 2 * np.pi / wavelength, rng.uniform(0, 2 * np.pi), amp / 2))
+    return Scene(lo, hi, boxes, props, atlas, light)
 
 
 def simple_scene(room_lo, room_hi, tiles, tile_m=1.0, boxes=(), face_tiles=None):

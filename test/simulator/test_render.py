@@ -164,3 +164,21 @@ def test_scaled_camera_keeps_the_optics(short_scenario):
     np.testing.assert_allclose(uv_s, (uv_full + 0.5) * 0.25 - 0.5, atol=1e-9)
     img = sim.image(0)
     assert img.shape == (120, 188) and img.dtype == np.uint8 and img.std() > 10
+
+
+def test_rendered_images_are_well_exposed_and_textured(short_scenario):
+    """Real scene, real textures: EuRoC-like brightness (EuRoC cam0 averages
+    ~100-150 grey levels), little saturation, texture everywhere but the weakly
+    textured faces, and images that change with motion."""
+    sim = Simulation(short_scenario(), seed=2)
+    imgs = [sim.image(i) for i in (0, len(sim.frame_ns) // 2, len(sim.frame_ns) - 1)]
+    for img in imgs:
+        assert img.shape == (480, 752) and img.dtype == np.uint8
+        assert 60 < img.mean() < 190
+        assert np.mean(img >= 250) < 0.02 and np.mean(img <= 5) < 0.02
+        # local contrast (Sobel) over most of the image: trackable texture
+        gx = cv2.Sobel(img.astype(np.float32), cv2.CV_32F, 1, 0)
+        assert np.mean(np.abs(gx) > 20) > 0.2
+        assert len(cv2.goodFeaturesToTrack(img, 150, 0.01, 30)) >= 100
+    atlas = sim.scene.atlas.image            # textures are reflectances in [0, 1]
+    assert atlas.dtype == np.float32 and 0.0 <= atlas.min() and atlas.max() <= 1.0
