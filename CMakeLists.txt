@@ -29,6 +29,7 @@ add_library(td_vio_core
   src/imu/imu_buffer.cpp
   src/imu/propagation_cache.cpp
   src/camera/camera_model.cpp
+  src/frontend/feature_tracker.cpp
   src/config/yaml_reader.cpp
   src/config/vins_config.cpp
   src/io/euroc_csv.cpp
@@ -81,6 +82,24 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_gtest(test_propagation_cache test/imu/test_propagation_cache.cpp)
   td_vio_gtest(test_vins_config test/config/test_vins_config.cpp)
   td_vio_gtest(test_camera_model test/camera/test_camera_model.cpp)
+
+  # Simulated data the tests read, rendered at build time of the tests.
+  set(TD_VIO_SIM_DATA ${CMAKE_BINARY_DIR}/td_vio_sim)
+  file(GLOB TD_VIO_SIM_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/scripts/td_vio_sim/*.py)
+  macro(td_vio_sim_dataset scenario)
+    add_custom_command(OUTPUT ${TD_VIO_SIM_DATA}/${scenario}/td.csv
+      COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/td_vio_simulate
+              --scenario ${CMAKE_CURRENT_SOURCE_DIR}/config/sim/${scenario}.yaml --seed 0
+              --out ${TD_VIO_SIM_DATA}/${scenario} --no-bag ${ARGN}
+      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/config/sim/${scenario}.yaml ${TD_VIO_SIM_SOURCES}
+      COMMENT "td_vio: simulating ${scenario}")
+    add_custom_target(td_vio_sim_${scenario} DEPENDS ${TD_VIO_SIM_DATA}/${scenario}/td.csv)
+  endmacro()
+  td_vio_sim_dataset(ci_v1_01_gs_td0)
+
+  td_vio_gtest(test_feature_tracker test/frontend/test_feature_tracker.cpp)
+  target_compile_definitions(test_feature_tracker PRIVATE TD_VIO_SIM_DATA="${TD_VIO_SIM_DATA}")
+  add_dependencies(test_feature_tracker td_vio_sim_ci_v1_01_gs_td0)
   td_vio_gtest(test_euroc_csv test/io/test_euroc_csv.cpp)
   td_vio_gtest(test_imu_conversions test/ros/test_imu_conversions.cpp)
   target_link_libraries(test_imu_conversions td_vio_ros)

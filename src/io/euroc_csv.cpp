@@ -66,6 +66,38 @@ void readRows(const std::string& path, size_t columns, RowFn fn) {
 
 }  // namespace
 
+std::vector<ImageEntry> readEurocImageCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError(path + ": cannot open");
+  const size_t slash = path.find_last_of('/');
+  const std::string data_dir = (slash == std::string::npos ? std::string(".") : path.substr(0, slash)) + "/data/";
+  std::vector<ImageEntry> out;
+  std::string line;
+  size_t line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    const size_t comma = line.find(',');
+    if (comma == std::string::npos)
+      throw DataError(path + ":" + std::to_string(line_no) + ": expected 'timestamp,filename'");
+    ImageEntry e;
+    char* end = nullptr;
+    e.stamp_ns = std::strtoll(line.c_str(), &end, 10);
+    if (end != line.c_str() + comma)
+      throw DataError(path + ":" + std::to_string(line_no) + ": timestamp is not an integer");
+    std::string name = line.substr(comma + 1);
+    while (!name.empty() && name.front() == ' ') name.erase(name.begin());
+    if (name.empty()) throw DataError(path + ":" + std::to_string(line_no) + ": missing filename");
+    e.path = data_dir + name;
+    if (!out.empty() && e.stamp_ns <= out.back().stamp_ns)
+      throw DataError(path + ":" + std::to_string(line_no) + ": timestamp is not after the previous one");
+    out.push_back(e);
+  }
+  if (out.empty()) throw DataError(path + ": no images listed");
+  return out;
+}
+
 std::vector<ImuSample> readEurocImuCsv(const std::string& path) {
   std::vector<ImuSample> out;
   readRows(path, 7, [&](double t, const std::vector<double>& v) {

@@ -21,6 +21,15 @@ struct GroundTruthState {
   NavState x;
 };
 
+struct ImageEntry {
+  long long stamp_ns = 0;
+  std::string path;  // absolute or relative to the working directory
+};
+
+// mav0/cam0/data.csv: #timestamp [ns], filename; paths resolved against the
+// data/ folder beside the csv.
+std::vector<ImageEntry> readEurocImageCsv(const std::string& path);
+
 // #timestamp [ns], w_x, w_y, w_z [rad/s], a_x, a_y, a_z [m/s^2]
 std::vector<ImuSample> readEurocImuCsv(const std::string& path);
 

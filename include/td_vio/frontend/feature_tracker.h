@@ -1,0 +1,97 @@
+#pragma once
+// The front end: Shi-Tomasi corners tracked by pyramidal KLT, outliers removed
+// by RANSAC on the fundamental matrix, a minimum-distance mask that keeps the
+// longest tracks, top-up to max_cnt. Semantics and YAML keys as VINS-Mono's
+// feature_tracker, without its globals. ROS-free.
+
+#include "td_vio/camera/camera_model.h"
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace td_vio {
+
+struct TrackerOptions {
+  int max_cnt = 150;         // features kept per frame
+  int min_dist = 30;         // [px] between features
+  double freq = 10.0;        // [Hz] publish rate; 0 = every frame
+  double F_threshold = 1.0;  // [px] RANSAC threshold on a virtual 460 px pinhole
+  bool equalize = true;      // CLAHE before tracking
+  bool fisheye = false;      // apply fisheye_mask
+  bool show_track = false;
+  std::string fisheye_mask_path;  // 8-bit image, non-zero = usable; empty: a circle
+  int klt_window = 21;
+  int klt_levels = 3;
+  double max_gap = 1.0;      // [s] a larger gap (or time going back) restarts tracking
+
+  // Keys max_cnt, min_dist, freq, F_threshold, show_track, equalize, fisheye
+  // (required, as in VINS-Mono), fisheye_mask (optional, relative to the YAML).
+  static TrackerOptions load(const std::string& yaml_path);
+};
+
+// What the tracker reports for one image.
+struct TrackedFrame {
+  double stamp = 0.0;
+  bool publish = false;  // selected by the freq rule (VINS-Mono's PUB_THIS_FRAME)
+  bool restart = false;  // the stream jumped: tracking started again with this image
+  std::vector<int> ids;
+  std::vector<Eigen::Vector2d> xy;        // undistorted normalised coordinates
+  std::vector<Eigen::Vector2d> uv;        // pixels
+  std::vector<Eigen::Vector2d> velocity;  // of xy, per second
+  std::vector<int> track_len;             // frames this feature has been seen in, >= 1
+
+  size_t size() const { return ids.size(); }
+};
+
+class ImageError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+class FeatureTracker {
+ public:
+  FeatureTracker(const TrackerOptions& options, std::shared_ptr<const CameraModel> camera);
+
+  // image: CV_8UC1 of the camera's size (ImageError otherwise, state untouched).
+  TrackedFrame track(const cv::Mat& image, double stamp);
+
+  // Forgets all tracks; the next image starts afresh.
+  void reset();
+
+  // The last image with the tracks drawn (colour by track length), for show_track.
+  cv::Mat drawTracks() const;
+
+  const TrackerOptions& options() const { return opt_; }
+  const CameraModel& camera() const { return *camera_; }
+
+ private:
+  bool publishThisFrame(double stamp);
+  void rejectWithF();
+  void setMask();
+  void detect(const cv::Mat& img);
+  template <typename T>
+  void keep(std::vector<T>* v, const std::vector<unsigned char>& status);
+  void keepAll(const std::vector<unsigned char>& status);
+
+  TrackerOptions opt_;
+  std::shared_ptr<const CameraModel> camera_;
+  cv::Mat base_mask_;  // fisheye mask or all 255
+  cv::Mat mask_;
+  cv::Mat prev_img_, cur_img_;
+  std::vector<cv::Point2f> prev_pts_, cur_pts_;
+  std::vector<int> ids_, track_cnt_;
+  std::vector<Eigen::Vector2d> prev_xy_by_slot_;  // normalised coords of prev_pts_
+  std::vector<int> prev_ids_;
+  double prev_stamp_ = 0.0;
+  bool has_prev_ = false;
+  int next_id_ = 0;
+  // Publish-rate control.
+  double first_stamp_ = 0.0;
+  int pub_count_ = 0;
+};
+
+}  // namespace td_vio
