@@ -161,7 +161,8 @@ def run(sc, seed, out_dir, duration=None, write_bag=True, write_asl=True, progre
                          sim.mid_ns, sim.td)
     writers.write_vins_yaml(os.path.join(out_dir, "vins_config.yaml"), cam, sim.rolling, sim.readout)
     with open(os.path.join(out_dir, "scenario.yaml"), "w") as f:
-        yaml.safe_dump(dict(sim.sc, seed=int(seed)), f, sort_keys=False)
+        f.write("# resolved td_vio scenario (all defaults filled in); seed %d\n" % seed)
+        yaml.safe_dump(sim.sc, f, sort_keys=False)
 
     bag = asl = None
     t_render = 0.0

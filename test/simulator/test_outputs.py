@@ -131,6 +131,13 @@ def test_ground_truth_files_agree(rolling_run):
     np.testing.assert_allclose(gt[2:-2, 8:11], v_fd[2:-2], atol=2e-3)
 
 
+def test_resolved_scenario_reloads(rolling_run):
+    from td_vio_sim import scenario
+    sim, info, out = rolling_run
+    assert scenario.load(out / "scenario.yaml") == sim.sc
+    assert yaml.safe_load((out / "info.yaml").read_text())["seed"] == 7
+
+
 def test_vins_yaml_loads_with_opencv(rolling_run):
     sim, info, out = rolling_run
     path = out / "vins_config.yaml"
