@@ -14,7 +14,7 @@ add_compile_options(-Wall -Wextra)
 find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs std_msgs)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc video calib3d highgui)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
 
 catkin_package(
   INCLUDE_DIRS include
@@ -56,11 +56,14 @@ target_link_libraries(td_vio_bench_propagation_cache td_vio_core)
 target_compile_definitions(td_vio_bench_propagation_cache PRIVATE
   TD_VIO_DEFAULT_IMU="${CMAKE_CURRENT_SOURCE_DIR}/test/data/euroc_v1_01/imu0.csv")
 
+add_executable(td_vio_bench_tracker src/benchmark/tracker_benchmark.cpp)
+target_link_libraries(td_vio_bench_tracker td_vio_core)
+
 install(TARGETS td_vio_core td_vio_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
-install(TARGETS td_vio_imu_replay td_vio_bench_propagation_cache
+install(TARGETS td_vio_imu_replay td_vio_bench_propagation_cache td_vio_bench_tracker
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/td_vio/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

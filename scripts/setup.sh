@@ -25,6 +25,7 @@ APT_PACKAGES=(
   python3-colcon-package-selection python3-colcon-recursive-crawl python3-colcon-bash
   python3-colcon-library-path python3-colcon-metadata python3-colcon-defaults
   python3-venv python3-pip python3-pytest python3-numpy python3-scipy python3-yaml python3-opencv
+  python3-rospy python3-genpy python3-sensor-msgs
 )
 
 as_root() {

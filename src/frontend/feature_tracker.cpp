@@ -8,6 +8,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <sstream>
@@ -19,6 +20,10 @@ namespace {
 // VINS-Mono's virtual pinhole for the F-matrix threshold in pixels.
 constexpr double kVirtualFocal = 460.0;
 constexpr int kBorder = 1;
+
+double nowMs() {
+  return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 std::string describeType(int type) {
   switch (CV_MAT_DEPTH(type)) {
@@ -76,7 +81,7 @@ FeatureTracker::FeatureTracker(const TrackerOptions& options, std::shared_ptr<co
 }
 
 void FeatureTracker::reset() {
-  prev_img_.release();
+  prev_pyramid_.clear();
   cur_img_.release();
   prev_pts_.clear();
   cur_pts_.clear();
@@ -168,14 +173,96 @@ void FeatureTracker::setMask() {
 void FeatureTracker::detect(const cv::Mat& img) {
   const int wanted = opt_.max_cnt - static_cast<int>(cur_pts_.size());
   if (wanted <= 0) return;
-  std::vector<cv::Point2f> corners;
-  cv::goodFeaturesToTrack(img, corners, wanted, 0.01, opt_.min_dist, mask_);
-  for (const cv::Point2f& c : corners) {
-    prev_pts_.push_back(c);  // no previous observation: velocity 0
-    cur_pts_.push_back(c);
+  // Shi-Tomasi as cv::goodFeaturesToTrack (quality 0.01, 3x3 block, min_dist
+  // among the new corners), but the eigenvalues are computed only in tiles the
+  // mask leaves free: with ~150 tracks and min_dist 30 most of the image is
+  // masked, and the full-image pass was the tracker's largest cost.
+  const int W = img.cols, H = img.rows, T = 32;
+  if (eig_.size() != img.size()) eig_.create(img.size(), CV_32F);
+  eig_.setTo(0);
+  std::vector<cv::Rect> tiles;
+  for (int y = 0; y < H; y += T)
+    for (int x = 0; x < W; x += T) {
+      const cv::Rect r(x, y, std::min(T, W - x), std::min(T, H - y));
+      if (cv::countNonZero(mask_(r)) == 0) continue;
+      cv::Mat out = eig_(r);
+      // On a sub-image OpenCV reads the neighbouring pixels, so values equal the full-image pass.
+      cv::cornerMinEigenVal(img(r), out, 3);
+      tiles.push_back(r);
+    }
+  if (tiles.empty()) return;
+  double max_eig = 0.0;
+  for (const cv::Rect& r : tiles) {
+    double m;
+    cv::minMaxLoc(eig_(r), nullptr, &m, nullptr, nullptr, mask_(r));
+    max_eig = std::max(max_eig, m);
+  }
+  const float threshold = static_cast<float>(0.01 * max_eig);
+  if (!(threshold > 0.0f)) return;
+
+  struct Candidate {
+    float score;
+    int x, y;
+  };
+  // A tile (32 px, about min_dist) can hold only a few features at min_dist
+  // apart, so its best 8 local maxima are all the global selection can use;
+  // this keeps the sort small on noisy, contrast-equalised images.
+  constexpr size_t kPerTile = 8;
+  std::vector<Candidate> candidates, in_tile;
+  for (const cv::Rect& r : tiles) {
+    in_tile.clear();
+    for (int y = std::max(r.y, 1); y < std::min(r.y + r.height, H - 1); ++y) {
+      const float* row = eig_.ptr<float>(y);
+      const float* up = eig_.ptr<float>(y - 1);
+      const float* down = eig_.ptr<float>(y + 1);
+      const unsigned char* m = mask_.ptr<unsigned char>(y);
+      for (int x = std::max(r.x, 1); x < std::min(r.x + r.width, W - 1); ++x) {
+        const float v = row[x];
+        if (v <= threshold || !m[x]) continue;
+        // 3x3 local maximum, as the dilation in goodFeaturesToTrack.
+        if (v < row[x - 1] || v < row[x + 1] || v < up[x - 1] || v < up[x] || v < up[x + 1] ||
+            v < down[x - 1] || v < down[x] || v < down[x + 1])
+          continue;
+        in_tile.push_back({v, x, y});
+      }
+    }
+    const auto by_score = [](const Candidate& a, const Candidate& b) { return a.score > b.score; };
+    if (in_tile.size() > kPerTile) {
+      std::partial_sort(in_tile.begin(), in_tile.begin() + kPerTile, in_tile.end(), by_score);
+      in_tile.resize(kPerTile);
+    }
+    candidates.insert(candidates.end(), in_tile.begin(), in_tile.end());
+  }
+  std::sort(candidates.begin(), candidates.end(),
+            [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+
+  // Greedy minimum distance on a grid of min_dist cells.
+  const int cell = std::max(1, opt_.min_dist);
+  const int gw = (W + cell - 1) / cell, gh = (H + cell - 1) / cell;
+  std::vector<std::vector<cv::Point2f>> grid(static_cast<size_t>(gw) * gh);
+  const float min_d2 = static_cast<float>(opt_.min_dist) * opt_.min_dist;
+  int added = 0;
+  for (const Candidate& c : candidates) {
+    const int gx = c.x / cell, gy = c.y / cell;
+    bool ok = true;
+    for (int yy = std::max(0, gy - 1); ok && yy <= std::min(gh - 1, gy + 1); ++yy)
+      for (int xx = std::max(0, gx - 1); ok && xx <= std::min(gw - 1, gx + 1); ++xx)
+        for (const cv::Point2f& q : grid[yy * gw + xx]) {
+          const float dx = q.x - c.x, dy = q.y - c.y;
+          if (dx * dx + dy * dy < min_d2) {
+            ok = false;
+            break;
+          }
+        }
+    if (!ok) continue;
+    const cv::Point2f p(static_cast<float>(c.x), static_cast<float>(c.y));
+    grid[gy * gw + gx].push_back(p);
+    prev_pts_.push_back(p);  // no previous observation: velocity 0
+    cur_pts_.push_back(p);
     ids_.push_back(next_id_++);
     track_cnt_.push_back(1);
     prev_xy_by_slot_.push_back(Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    if (++added == wanted) break;
   }
 }
 
@@ -199,6 +286,13 @@ TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
     out.restart = true;
   }
 
+  double t = nowMs();
+  auto lap = [&t](double* slot) {
+    const double n = nowMs();
+    *slot = n - t;
+    t = n;
+  };
+  times_ = StageTimes();
   cv::Mat img;
   if (opt_.equalize) {
     static thread_local cv::Ptr<cv::CLAHE> clahe = cv::createCLAHE(3.0, cv::Size(8, 8));
@@ -212,13 +306,20 @@ TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
     pub_count_ = 0;
   }
   out.publish = publishThisFrame(stamp);
+  lap(&times_.equalize);
 
+  // The pyramid of this image is kept for the next call, so each image's
+  // pyramid is built once.
+  const cv::Size window(opt_.klt_window, opt_.klt_window);
+  std::vector<cv::Mat> pyramid;
+  cv::buildOpticalFlowPyramid(img, pyramid, window, opt_.klt_levels);
+  lap(&times_.pyramid);
   cur_pts_.clear();
   if (!prev_pts_.empty()) {
     std::vector<unsigned char> status;
     std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(prev_img_, img, prev_pts_, cur_pts_, status, err,
-                             cv::Size(opt_.klt_window, opt_.klt_window), opt_.klt_levels);
+    cv::calcOpticalFlowPyrLK(prev_pyramid_, pyramid, prev_pts_, cur_pts_, status, err, window,
+                             opt_.klt_levels);
     for (size_t i = 0; i < cur_pts_.size(); ++i) {
       const cv::Point2f& p = cur_pts_[i];
       if (!(p.x >= kBorder && p.x < W - kBorder && p.y >= kBorder && p.y < H - kBorder)) status[i] = 0;
@@ -226,11 +327,15 @@ TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
     keepAll(status);
   }
   for (int& n : track_cnt_) ++n;
+  lap(&times_.klt);
 
   if (out.publish) {
     rejectWithF();
+    lap(&times_.ransac);
     setMask();
+    lap(&times_.mask);
     detect(img);
+    lap(&times_.detect);
   }
 
   const double dt = has_prev_ ? stamp - prev_stamp_ : 0.0;
@@ -241,6 +346,7 @@ TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
   keepAll(liftable);
   keep(&xy, liftable);
 
+  lap(&times_.lift);
   const size_t n = cur_pts_.size();
   out.ids = ids_;
   out.track_len = track_cnt_;
@@ -254,7 +360,7 @@ TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
                                                         : Eigen::Vector2d::Zero();
   }
 
-  prev_img_ = img;
+  prev_pyramid_ = std::move(pyramid);
   cur_img_ = image;
   prev_pts_ = cur_pts_;
   prev_xy_by_slot_ = xy;

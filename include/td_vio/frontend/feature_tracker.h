@@ -65,6 +65,12 @@ class FeatureTracker {
   // The last image with the tracks drawn (colour by track length), for show_track.
   cv::Mat drawTracks() const;
 
+  // Wall time of each stage in the last track() call [ms], for benchmarks.
+  struct StageTimes {
+    double equalize = 0, pyramid = 0, klt = 0, ransac = 0, mask = 0, detect = 0, lift = 0;
+  };
+  const StageTimes& lastStageTimes() const { return times_; }
+
   const TrackerOptions& options() const { return opt_; }
   const CameraModel& camera() const { return *camera_; }
 
@@ -81,11 +87,14 @@ class FeatureTracker {
   std::shared_ptr<const CameraModel> camera_;
   cv::Mat base_mask_;  // fisheye mask or all 255
   cv::Mat mask_;
-  cv::Mat prev_img_, cur_img_;
+  cv::Mat eig_;                        // Shi-Tomasi scores, only free tiles filled
+  std::vector<cv::Mat> prev_pyramid_;  // KLT pyramid of the previous image
+  cv::Mat cur_img_;
   std::vector<cv::Point2f> prev_pts_, cur_pts_;
   std::vector<int> ids_, track_cnt_;
   std::vector<Eigen::Vector2d> prev_xy_by_slot_;  // normalised coords of prev_pts_
   std::vector<int> prev_ids_;
+  StageTimes times_;
   double prev_stamp_ = 0.0;
   bool has_prev_ = false;
   int next_id_ = 0;
