@@ -11,15 +11,19 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_compile_options(-Wall -Wextra)
 
-find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs std_msgs)
+set(TD_VIO_CATKIN_DEPS roscpp rosbag sensor_msgs std_msgs nodelet pluginlib cv_bridge)
+find_package(catkin REQUIRED COMPONENTS ${TD_VIO_CATKIN_DEPS} message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
 
+add_message_files(FILES FeatureFrame.msg)
+generate_messages(DEPENDENCIES std_msgs)
+
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES td_vio_core td_vio_ros
-  CATKIN_DEPENDS roscpp rosbag sensor_msgs std_msgs
+  LIBRARIES td_vio_core td_vio_ros td_vio_nodelets
+  CATKIN_DEPENDS ${TD_VIO_CATKIN_DEPS} message_runtime
 )
 
 # --- ROS-free core: IMU, config, io (estimator, initialiser and tracker join it)
@@ -42,10 +46,16 @@ target_link_libraries(td_vio_core PUBLIC Ceres::ceres ${OpenCV_LIBS})
 # --- ROS adapters: the only code that includes ROS headers
 add_library(td_vio_ros
   src/ros/imu_conversions.cpp
+  src/ros/feature_conversions.cpp
+  src/ros/image_conversions.cpp
 )
-target_include_directories(td_vio_ros PUBLIC ${catkin_INCLUDE_DIRS})
+target_include_directories(td_vio_ros PUBLIC ${catkin_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_INCLUDE_DESTINATION})
 target_link_libraries(td_vio_ros PUBLIC td_vio_core ${catkin_LIBRARIES})
-add_dependencies(td_vio_ros ${catkin_EXPORTED_TARGETS})
+add_dependencies(td_vio_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
+
+# Nodelets: thin adapters over the core classes (plugins in nodelet_plugins.xml)
+add_library(td_vio_nodelets src/ros/feature_tracker_nodelet.cpp)
+target_link_libraries(td_vio_nodelets td_vio_ros)
 
 # --- Tools
 add_executable(td_vio_imu_replay src/tools/imu_replay.cpp)
@@ -59,7 +69,7 @@ target_compile_definitions(td_vio_bench_propagation_cache PRIVATE
 add_executable(td_vio_bench_tracker src/benchmark/tracker_benchmark.cpp)
 target_link_libraries(td_vio_bench_tracker td_vio_core)
 
-install(TARGETS td_vio_core td_vio_ros
+install(TARGETS td_vio_core td_vio_ros td_vio_nodelets
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
@@ -67,6 +77,7 @@ install(TARGETS td_vio_imu_replay td_vio_bench_propagation_cache td_vio_bench_tr
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/td_vio/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 # --- Tests (catkin_make run_tests / colcon test)
 if(CATKIN_ENABLE_TESTING)
@@ -106,4 +117,16 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_gtest(test_euroc_csv test/io/test_euroc_csv.cpp)
   td_vio_gtest(test_imu_conversions test/ros/test_imu_conversions.cpp)
   target_link_libraries(test_imu_conversions td_vio_ros)
+  td_vio_gtest(test_ros_conversions test/ros/test_ros_conversions.cpp)
+  target_link_libraries(test_ros_conversions td_vio_ros)
+
+  # rostest: the tracker nodelet with probes in one manager.
+  find_package(rostest REQUIRED)
+  add_library(td_vio_test_nodelets EXCLUDE_FROM_ALL test/ros/feature_frame_probe_nodelet.cpp)
+  target_link_libraries(td_vio_test_nodelets td_vio_ros)
+  set_target_properties(td_vio_test_nodelets PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/lib)
+  add_rostest_gtest(test_tracker_nodelet test/ros/tracker_nodelet.test test/ros/test_tracker_nodelet.cpp)
+  target_link_libraries(test_tracker_nodelet td_vio_ros)
+  target_compile_definitions(test_tracker_nodelet PRIVATE TD_VIO_SOURCE_DIR="${TD_VIO_SOURCE_DIR}")
+  add_dependencies(test_tracker_nodelet td_vio_test_nodelets td_vio_nodelets)
 endif()

@@ -10,6 +10,8 @@
   <license>GPLv3</license>
 
   <buildtool_depend>catkin</buildtool_depend>
+  <build_depend>message_generation</build_depend>
+  <exec_depend>message_runtime</exec_depend>
 
   <depend>eigen</depend>
   <depend>libceres-dev</depend>
@@ -18,6 +20,9 @@
   <depend>rosbag</depend>
   <depend>sensor_msgs</depend>
   <depend>std_msgs</depend>
+  <depend>nodelet</depend>
+  <depend>pluginlib</depend>
+  <depend>cv_bridge</depend>
 
   <!-- Simulator and evaluation scripts (Python) -->
   <exec_depend>python3-numpy</exec_depend>
@@ -27,7 +32,10 @@
 
   <test_depend>gtest</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>rostest</test_depend>
 
   <export>
+    <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
+    <nodelet plugin="${prefix}/test/ros/test_nodelet_plugins.xml"/>
   </export>
 </package>

@@ -52,11 +52,13 @@ if find "$REPO/test" -name 'test_*.py' | grep -q .; then
   if [ $rc -ne 0 ] && [ $rc -ne 5 ]; then status=1; fi
 fi
 
-# One total over all runners (gtest XML counted once per test case).
+# One total over all runners: gtest XML once per test case, a rostest as one
+# case (its own XML records a crashed or timed-out test node as a failure).
 read -r passed failed < <(/usr/bin/python3 - "$WS/build/test_results" "$WS/pytest.xml" <<'PY'
 import glob, os, sys
 import xml.etree.ElementTree as ET
 files = glob.glob(os.path.join(sys.argv[1], "**", "gtest-*.xml"), recursive=True)
+files += glob.glob(os.path.join(sys.argv[1], "**", "rostest-*.xml"), recursive=True)
 if os.path.exists(sys.argv[2]):
     files.append(sys.argv[2])
 passed = failed = 0
