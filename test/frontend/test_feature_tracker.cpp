@@ -259,3 +259,27 @@ TEST(FeatureTracker, OptionsErrorsNameTheKey) {
     EXPECT_NE(std::string(e.what()).find("'F_threshold'"), std::string::npos) << e.what();
   }
 }
+
+TEST(FeatureTracker, FisheyeMaskKeepsFeaturesInside) {
+  TrackerOptions opt = TrackerOptions::load(kEurocConfig);
+  opt.fisheye = true;  // no mask image given: the inscribed circle
+  FeatureTracker circle(opt, loadCamera(kEurocConfig));
+  const auto images = readEurocImageCsv(kEurocMicro);
+  const cv::Mat img = cv::imread(images[0].path, cv::IMREAD_UNCHANGED);
+  const TrackedFrame f = circle.track(img, 1.0);
+  ASSERT_GT(f.size(), 50u);
+  for (const auto& uv : f.uv) EXPECT_LT((uv - Vector2d(376, 240)).norm(), 230.0 + 1.0);
+
+  // A mask image: only the left half is usable.
+  cv::Mat mask(480, 752, CV_8UC1, cv::Scalar(0));
+  mask(cv::Rect(0, 0, 376, 480)).setTo(255);
+  opt.fisheye_mask_path = ::testing::TempDir() + "left_half_mask.png";
+  ASSERT_TRUE(cv::imwrite(opt.fisheye_mask_path, mask));
+  FeatureTracker left(opt, loadCamera(kEurocConfig));
+  const TrackedFrame g = left.track(img, 1.0);
+  ASSERT_GT(g.size(), 30u);
+  for (const auto& uv : g.uv) EXPECT_LT(uv.x(), 376.0);
+
+  opt.fisheye_mask_path = ::testing::TempDir() + "missing_mask.png";
+  EXPECT_THROW(FeatureTracker(opt, loadCamera(kEurocConfig)), ConfigError);
+}
