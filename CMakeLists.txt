@@ -17,7 +17,7 @@ find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
 
-add_message_files(FILES FeatureFrame.msg)
+add_message_files(DIRECTORY msg)
 generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
@@ -56,6 +56,11 @@ add_dependencies(td_vio_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPOR
 # Nodelets: thin adapters over the core classes (plugins in nodelet_plugins.xml)
 add_library(td_vio_nodelets src/ros/feature_tracker_nodelet.cpp)
 target_link_libraries(td_vio_nodelets td_vio_ros)
+
+# Modules kept in their own CMake files (one owner each): each defines a
+# library linked into td_vio_core's users, its nodelets and its tests.
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/initialization.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/estimator.cmake OPTIONAL)
 
 # --- Tools
 add_executable(td_vio_imu_replay src/tools/imu_replay.cpp)
