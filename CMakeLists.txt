@@ -57,11 +57,6 @@ add_dependencies(td_vio_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPOR
 add_library(td_vio_nodelets src/ros/feature_tracker_nodelet.cpp)
 target_link_libraries(td_vio_nodelets td_vio_ros)
 
-# Modules kept in their own CMake files (one owner each): each defines a
-# library linked into td_vio_core's users, its nodelets and its tests.
-include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/initialization.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/estimator.cmake OPTIONAL)
-
 # --- Tools
 add_executable(td_vio_imu_replay src/tools/imu_replay.cpp)
 target_link_libraries(td_vio_imu_replay td_vio_core)
@@ -135,3 +130,9 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_tracker_nodelet PRIVATE TD_VIO_SOURCE_DIR="${TD_VIO_SOURCE_DIR}")
   add_dependencies(test_tracker_nodelet td_vio_test_nodelets td_vio_nodelets)
 endif()
+
+# Modules kept in their own CMake files (one owner each). Each defines its
+# library (ROS-free core part and nodelets), tools and tests; the test helpers
+# above (td_vio_gtest, td_vio_sim_dataset, TD_VIO_SIM_DATA) are available to them.
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/initialization.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/estimator.cmake OPTIONAL)
