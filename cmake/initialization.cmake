@@ -1,0 +1,43 @@
+# td_vio initialiser: vision-only SfM, time-offset search, uncertainty-aware
+# visual-inertial alignment (core, ROS-free), its nodelet, tools and tests.
+add_library(td_vio_initialization
+  src/initialization/sfm.cpp
+  src/initialization/time_offset_search.cpp
+  src/initialization/visual_inertial_alignment.cpp
+  src/initialization/initializer.cpp
+  src/initialization/evaluation.cpp
+)
+target_link_libraries(td_vio_initialization PUBLIC td_vio_core)
+
+add_executable(td_vio_initialization_table src/tools/initialization_success_table.cpp)
+target_link_libraries(td_vio_initialization_table td_vio_initialization)
+
+install(TARGETS td_vio_initialization
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+install(TARGETS td_vio_initialization_table
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  # Renders of the initialiser's own scenarios (test/initialization/<name>.yaml).
+  macro(td_vio_init_sim_dataset scenario)
+    add_custom_command(OUTPUT ${TD_VIO_SIM_DATA}/${scenario}/td.csv
+      COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/td_vio_simulate
+              --scenario ${CMAKE_CURRENT_SOURCE_DIR}/test/initialization/${scenario}.yaml --seed 0
+              --out ${TD_VIO_SIM_DATA}/${scenario} --no-bag
+      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/initialization/${scenario}.yaml ${TD_VIO_SIM_SOURCES}
+      COMMENT "td_vio: simulating ${scenario}")
+    add_custom_target(td_vio_sim_${scenario} DEPENDS ${TD_VIO_SIM_DATA}/${scenario}/td.csv)
+  endmacro()
+  td_vio_init_sim_dataset(init_v1_02_s10)
+  td_vio_init_sim_dataset(init_v1_01_takeoff)
+
+  macro(td_vio_init_gtest name)
+    td_vio_gtest(${name} ${ARGN})
+    target_link_libraries(${name} td_vio_initialization)
+    target_compile_definitions(${name} PRIVATE TD_VIO_SIM_DATA="${TD_VIO_SIM_DATA}")
+    add_dependencies(${name} td_vio_sim_init_v1_02_s10 td_vio_sim_init_v1_01_takeoff)
+  endmacro()
+  td_vio_init_gtest(test_init_sfm test/initialization/test_sfm.cpp)
+  td_vio_init_gtest(test_init_alignment test/initialization/test_visual_inertial_alignment.cpp)
+endif()

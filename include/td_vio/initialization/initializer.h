@@ -1,0 +1,87 @@
+#pragma once
+// The initialiser (paper section 5): collects a window of K frames and the
+// IMU, runs vision-only SfM, a coarse camera-IMU time-offset search on the
+// rotations, the gyroscope bias, and the uncertainty-aware visual-inertial
+// alignment; hands an InitialState to the estimator. Refuses (with the reason)
+// when parallax, features or IMU excitation are too low, and retries on later
+// frames. ROS-free.
+
+#include "td_vio/frontend/feature_tracker.h"
+#include "td_vio/imu/imu_buffer.h"
+#include "td_vio/initialization/initial_state.h"
+#include "td_vio/initialization/sfm.h"
+#include "td_vio/initialization/time_offset_search.h"
+#include "td_vio/initialization/visual_inertial_alignment.h"
+
+#include <deque>
+#include <string>
+
+namespace td_vio {
+
+struct InitializerOptions {
+  int window_size = 11;                // K frames (VINS-Mono's WINDOW_SIZE 10 + 1)
+  // A new frame makes the previous newest frame redundant (it is dropped, as
+  // VINS-Mono's second-newest marginalisation) when the parallax between the
+  // new frame and the one before is below keyframe_parallax_px and they are
+  // closer than max_keyframe_interval.
+  double keyframe_parallax_px = 10.0;  // on the 460 px virtual focal
+  double max_keyframe_interval = 0.3;  // [s]
+  int min_features = 20;               // per frame
+  double min_acc_excitation = 0.2;     // [m/s^2] std of the per-interval mean specific force
+  SfmOptions sfm;                      // min_parallax_px (30 px), min_correspondences, ...
+  bool enable_td_search = true;
+  TimeOffsetOptions td_search;         // range +-0.2 s, coarse step, refinement
+  double td_initial = 0.0;             // [s] used when the search is off
+  bool enable_covariance_weighting = true;
+  bool model_visual_noise = true;      // see AlignmentOptions::model_visual_noise
+  ImuNoise noise;
+  double g_norm = 9.81;
+  Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();  // camera to body
+  Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
+
+  // Extrinsics (extrinsicRotation, extrinsicTranslation), IMU noise, g_norm
+  // and td from a VINS-Mono YAML; the rest keeps its defaults.
+  static InitializerOptions load(const std::string& yaml_path);
+};
+
+// What one attempt found, for logs and benchmarks.
+struct InitializerDiagnostics {
+  SfmResult sfm;
+  TimeOffsetResult td;
+  AlignmentResult alignment;
+  double acc_excitation = 0.0;
+  double ms_sfm = 0.0, ms_td = 0.0, ms_align = 0.0, ms_total = 0.0;
+  std::string stage;  // where the attempt stopped ("done" on success)
+};
+
+class Initializer {
+ public:
+  explicit Initializer(const InitializerOptions& options);
+
+  // A published frame of the tracker. A restart or a stamp not after the
+  // newest one empties the window.
+  void addFrame(const TrackedFrame& frame);
+  // False when the buffer rejects the reading (order, duplicate, non-finite).
+  bool addImu(const ImuSample& s);
+
+  bool windowFull() const { return static_cast<int>(window_.size()) >= opt_.window_size; }
+  size_t windowSize() const { return window_.size(); }
+  const std::deque<TrackedFrame>& window() const { return window_; }
+  const ImuBuffer& imu() const { return imu_; }
+
+  // One attempt on the current window. On failure *why_not says why; the
+  // window keeps sliding with new frames and the next call retries.
+  bool tryInitialize(InitialState* out, std::string* why_not, InitializerDiagnostics* diag = nullptr);
+
+  void reset();
+  const InitializerOptions& options() const { return opt_; }
+
+ private:
+  bool attempt(InitialState* out, std::string* why_not, InitializerDiagnostics* diag);
+
+  InitializerOptions opt_;
+  std::deque<TrackedFrame> window_;
+  ImuBuffer imu_;
+};
+
+}  // namespace td_vio

@@ -1,0 +1,230 @@
+#include "td_vio/initialization/initializer.h"
+
+#include "td_vio/config/vins_config.h"
+#include "td_vio/config/yaml_reader.h"
+#include "td_vio/imu/propagation_cache.h"
+
+#include <opencv2/core/eigen.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+namespace td_vio {
+
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+SfmFrame toSfmFrame(const TrackedFrame& f) {
+  SfmFrame s;
+  s.ids = f.ids;
+  s.xy = f.xy;
+  return s;
+}
+
+}  // namespace
+
+InitializerOptions InitializerOptions::load(const std::string& yaml_path) {
+  InitializerOptions o;
+  const ImuConfig imu = loadImuConfig(yaml_path);
+  o.noise = imu.noise;
+  o.g_norm = imu.g_norm;
+  o.td_initial = imu.td;
+  const YamlReader y(yaml_path);
+  cv::cv2eigen(y.matrix("extrinsicRotation", 3, 3), o.R_b_c);
+  cv::cv2eigen(y.matrix("extrinsicTranslation", 3, 1), o.p_b_c);
+  return o;
+}
+
+Initializer::Initializer(const InitializerOptions& options) : opt_(options) {}
+
+void Initializer::reset() {
+  window_.clear();
+  imu_ = ImuBuffer();
+}
+
+bool Initializer::addImu(const ImuSample& s) { return accepted(imu_.push(s)); }
+
+void Initializer::addFrame(const TrackedFrame& frame) {
+  if (frame.restart || (!window_.empty() && frame.stamp <= window_.back().stamp)) window_.clear();
+  window_.push_back(frame);
+  const size_t n = window_.size();
+  if (n >= 3) {
+    double par;
+    int common;
+    pairParallax(toSfmFrame(window_[n - 3]), toSfmFrame(window_[n - 1]), opt_.sfm.focal, &par, &common);
+    if (par < opt_.keyframe_parallax_px &&
+        window_[n - 1].stamp - window_[n - 3].stamp < opt_.max_keyframe_interval)
+      window_.erase(window_.begin() + (n - 2));
+  }
+  while (static_cast<int>(window_.size()) > opt_.window_size) window_.pop_front();
+  // Keep the IMU the window and the offset search can still ask for.
+  if (!imu_.empty()) imu_.dropBefore(window_.front().stamp - opt_.td_search.range - 0.5);
+}
+
+bool Initializer::tryInitialize(InitialState* out, std::string* why_not, InitializerDiagnostics* diag) {
+  try {
+    return attempt(out, why_not, diag);
+  } catch (const std::exception& e) {
+    if (diag) diag->stage = "error";
+    if (why_not) *why_not = std::string("initialisation attempt failed: ") + e.what();
+    return false;
+  }
+}
+
+bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDiagnostics* diag) {
+  const auto t_start = std::chrono::steady_clock::now();
+  InitializerDiagnostics local;
+  InitializerDiagnostics& d = diag ? *diag : local;
+  d = InitializerDiagnostics();
+  auto fail = [&](const std::string& stage, const std::string& s) {
+    d.stage = stage;
+    d.ms_total = msSince(t_start);
+    if (why_not) *why_not = s;
+    return false;
+  };
+  const int K = static_cast<int>(window_.size());
+  if (K < opt_.window_size) {
+    std::ostringstream ss;
+    ss << "collecting frames (" << K << "/" << opt_.window_size << ")";
+    return fail("window", ss.str());
+  }
+  for (int k = 0; k < K; ++k)
+    if (static_cast<int>(window_[k].size()) < opt_.min_features) {
+      std::ostringstream ss;
+      ss << "too few features: " << window_[k].size() << " in frame " << k << " (min " << opt_.min_features << ")";
+      return fail("features", ss.str());
+    }
+  const double margin = (opt_.enable_td_search ? opt_.td_search.range + opt_.td_search.coarse_step
+                                               : std::abs(opt_.td_initial)) + 0.02;
+  if (imu_.empty() || imu_.front().t > window_.front().stamp - margin ||
+      imu_.back().t < window_.back().stamp + margin)
+    return fail("imu", "waiting for IMU to cover the window (+- the time-offset search range)");
+
+  // IMU excitation: spread of the mean specific force over the frame intervals.
+  {
+    std::vector<Eigen::Vector3d> means;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int k = 0; k + 1 < K; ++k) {
+      const auto s = imu_.between(window_[k].stamp, window_[k + 1].stamp);
+      Eigen::Vector3d m = Eigen::Vector3d::Zero();
+      for (const auto& x : s) m += x.acc;
+      m /= static_cast<double>(s.size());
+      means.push_back(m);
+      sum += m;
+    }
+    const Eigen::Vector3d mean = sum / static_cast<double>(means.size());
+    double var = 0.0;
+    for (const auto& m : means) var += (m - mean).squaredNorm();
+    d.acc_excitation = std::sqrt(var / means.size());
+    if (d.acc_excitation < opt_.min_acc_excitation) {
+      std::ostringstream ss;
+      ss.precision(3);
+      ss << "IMU excitation too low: " << d.acc_excitation << " m/s^2 (min " << opt_.min_acc_excitation << ")";
+      return fail("excitation", ss.str());
+    }
+  }
+
+  // Vision-only SfM (up to scale, in camera 0).
+  auto t0 = std::chrono::steady_clock::now();
+  std::vector<SfmFrame> frames;
+  std::vector<double> stamps;
+  for (const auto& f : window_) frames.push_back(toSfmFrame(f)), stamps.push_back(f.stamp);
+  std::string why;
+  const bool sfm_ok = solveSfm(frames, opt_.sfm, &d.sfm, &why);
+  d.ms_sfm = msSince(t0);
+  if (!sfm_ok) return fail("sfm", "SfM: " + why);
+
+  // Time offset from the rotations (with the gyroscope bias).
+  t0 = std::chrono::steady_clock::now();
+  double td = opt_.td_initial;
+  Eigen::Vector3d bg = Eigen::Vector3d::Zero();
+  if (opt_.enable_td_search) {
+    const bool ok = searchTimeOffset(imu_, stamps, d.sfm.q_c0_c, opt_.R_b_c, opt_.td_search, &d.td, &why);
+    d.ms_td = msSince(t0);
+    if (!ok) return fail("td", why);
+    td = d.td.td;
+    bg = d.td.bg;
+  }
+
+  // Preintegration between the camera times t_k + td, gyroscope bias, alignment.
+  t0 = std::chrono::steady_clock::now();
+  const Eigen::Vector3d ba = Eigen::Vector3d::Zero();
+  std::vector<AlignmentFrame> af(K);
+  for (int k = 0; k < K; ++k) {
+    af[k].R_c0_b = d.sfm.q_c0_c[k].toRotationMatrix() * opt_.R_b_c.transpose();
+    af[k].p_c0_c = d.sfm.p_c0_c[k];
+  }
+  std::vector<Preintegration> pre;
+  pre.reserve(K - 1);
+  for (int k = 0; k + 1 < K; ++k) {
+    const auto s = imu_.between(stamps[k] + td, stamps[k + 1] + td);
+    Preintegration p(s.front(), ba, bg, opt_.noise);
+    for (size_t i = 1; i < s.size(); ++i) p.push(s[i]);
+    pre.push_back(std::move(p));
+  }
+  bg += solveGyroBias(af, pre);
+  for (auto& p : pre) p.repropagate(ba, bg);
+  AlignmentOptions ao;
+  ao.covariance_weighting = opt_.enable_covariance_weighting;
+  ao.model_visual_noise = opt_.model_visual_noise;
+  ao.g_norm = opt_.g_norm;
+  const bool align_ok = alignVisualInertial(af, pre, opt_.p_b_c, ao, &d.alignment, &why);
+  if (!align_ok) {
+    d.ms_align = msSince(t0);
+    return fail("alignment", why);
+  }
+  const AlignmentResult& a = d.alignment;
+
+  // World frame: z up, yaw of body 0 zero. States at the camera times t_k + td ...
+  const Eigen::Vector3d g_w(0.0, 0.0, opt_.g_norm);
+  const Eigen::Matrix3d R_w_c0 = gravityAlignedRotation(a.g_c0, af[0].R_c0_b);
+  InitialState st;
+  st.td = td;
+  st.stamps = stamps;
+  st.g_w = g_w;
+  st.R_b_c = opt_.R_b_c;
+  st.p_b_c = opt_.p_b_c;
+  st.scale = a.scale;
+  st.states.resize(K);
+  for (int k = 0; k < K; ++k) {
+    NavState x;
+    const Eigen::Matrix3d R_w_b = R_w_c0 * af[k].R_c0_b;
+    x.q_w_b = Eigen::Quaterniond(R_w_b).normalized();
+    x.p_w_b = R_w_c0 * (a.scale * af[k].p_c0_c - af[k].R_c0_b * opt_.p_b_c);
+    x.v_w_b = R_w_b * a.v_b[k];
+    x.ba = ba;
+    x.bg = bg;
+    // ... moved to the IMU times t_k by integrating the IMU backwards over td.
+    if (td != 0.0) {
+      const double tc = stamps[k] + td;
+      PropagationCache cache(tc, imu_.around(stamps[k] + 0.5 * td, 0.5 * std::abs(td) + 0.01), ba, bg);
+      const PropagatedState ps = cache.propagate(x, -td, g_w);
+      x.p_w_b = ps.p_w_b;
+      x.v_w_b = ps.v_w_b;
+      x.q_w_b = ps.q_w_b.normalized();
+    }
+    st.states[k] = x;
+  }
+  // Origin at body 0 (at t_0), yaw of body 0 zero after the move.
+  const Eigen::Vector3d origin = st.states[0].p_w_b;
+  const double yaw0 = std::atan2(st.states[0].q_w_b.toRotationMatrix()(1, 0),
+                                 st.states[0].q_w_b.toRotationMatrix()(0, 0));
+  const Eigen::Matrix3d R_fix = Eigen::AngleAxisd(-yaw0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (auto& x : st.states) {
+    x.p_w_b = R_fix * (x.p_w_b - origin);
+    x.v_w_b = R_fix * x.v_w_b;
+    x.q_w_b = Eigen::Quaterniond(R_fix * x.q_w_b.toRotationMatrix()).normalized();
+  }
+  for (const auto& kv : d.sfm.points) st.p_w_f[kv.first] = R_fix * (R_w_c0 * (a.scale * kv.second) - origin);
+  d.ms_align = msSince(t0);
+  d.stage = "done";
+  d.ms_total = msSince(t_start);
+  *out = std::move(st);
+  return true;
+}
+
+}  // namespace td_vio

@@ -1,0 +1,332 @@
+#include "td_vio/initialization/sfm.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace td_vio {
+
+namespace {
+
+// World (camera of the initial pair's first frame) to camera k: x_c = R x_w + t.
+struct Pose {
+  bool known = false;
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+};
+
+struct Track {
+  std::vector<std::pair<int, Eigen::Vector2d>> obs;  // (frame, xy)
+  bool triangulated = false;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+};
+
+// Linear (DLT) triangulation from all observations in frames with a known pose;
+// false when fewer than two views, a point behind a camera or a bad angle.
+bool triangulate(const Track& tr, const std::vector<Pose>& poses, double max_err_norm,
+                 Eigen::Vector3d* p) {
+  int n = 0;
+  for (const auto& o : tr.obs) n += poses[o.first].known;
+  if (n < 2) return false;
+  Eigen::MatrixXd A(2 * n, 4);
+  int row = 0;
+  Eigen::Vector3d first_ray = Eigen::Vector3d::UnitZ(), last_ray = Eigen::Vector3d::UnitZ();
+  bool have_first = false;
+  for (const auto& o : tr.obs) {
+    const Pose& P = poses[o.first];
+    if (!P.known) continue;
+    Eigen::Matrix<double, 3, 4> M;
+    M.leftCols<3>() = P.q.toRotationMatrix();
+    M.col(3) = P.t;
+    A.row(row++) = o.second.x() * M.row(2) - M.row(0);
+    A.row(row++) = o.second.y() * M.row(2) - M.row(1);
+    const Eigen::Vector3d ray = P.q.conjugate() * Eigen::Vector3d(o.second.x(), o.second.y(), 1.0);
+    if (!have_first) first_ray = ray, have_first = true;
+    last_ray = ray;
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+  const Eigen::Vector4d h = svd.matrixV().col(3);
+  if (std::abs(h(3)) < 1e-12) return false;
+  const Eigen::Vector3d X = h.head<3>() / h(3);
+  // Rays nearly parallel (< 0.5 deg) give no depth.
+  if (first_ray.normalized().dot(last_ray.normalized()) > std::cos(0.5 * M_PI / 180.0)) return false;
+  for (const auto& o : tr.obs) {
+    const Pose& P = poses[o.first];
+    if (!P.known) continue;
+    const Eigen::Vector3d pc = P.q * X + P.t;
+    if (pc.z() < 1e-3) return false;
+    if ((pc.head<2>() / pc.z() - o.second).norm() > max_err_norm) return false;
+  }
+  *p = X;
+  return true;
+}
+
+void triangulateAll(std::map<int, Track>* tracks, const std::vector<Pose>& poses, double max_err) {
+  for (auto& kv : *tracks) {
+    Track& tr = kv.second;
+    if (tr.triangulated) continue;
+    Eigen::Vector3d p;
+    if (triangulate(tr, poses, max_err, &p)) tr.p = p, tr.triangulated = true;
+  }
+}
+
+bool registerByPnp(int k, const Pose& guess, const std::map<int, Track>& tracks, const SfmOptions& opt,
+                   Pose* out) {
+  std::vector<cv::Point3f> obj;
+  std::vector<cv::Point2f> img;
+  for (const auto& kv : tracks) {
+    if (!kv.second.triangulated) continue;
+    for (const auto& o : kv.second.obs)
+      if (o.first == k) {
+        obj.emplace_back(kv.second.p.x(), kv.second.p.y(), kv.second.p.z());
+        img.emplace_back(o.second.x(), o.second.y());
+      }
+  }
+  if (static_cast<int>(obj.size()) < opt.min_pnp_points) return false;
+  cv::Mat K = cv::Mat::eye(3, 3, CV_64F), rvec, tvec;
+  Eigen::Matrix3d R0 = guess.q.toRotationMatrix();
+  cv::Mat Rcv;
+  cv::eigen2cv(R0, Rcv);
+  cv::Rodrigues(Rcv, rvec);
+  cv::eigen2cv(Eigen::Vector3d(guess.t), tvec);
+  std::vector<int> inliers;
+  if (!cv::solvePnPRansac(obj, img, K, cv::noArray(), rvec, tvec, true, 100,
+                          3.0 / opt.focal, 0.99, inliers, cv::SOLVEPNP_ITERATIVE))
+    return false;
+  if (static_cast<int>(inliers.size()) < opt.min_pnp_points) return false;
+  cv::Rodrigues(rvec, Rcv);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  cv::cv2eigen(Rcv, R);
+  cv::cv2eigen(tvec, t);
+  out->known = true;
+  out->q = Eigen::Quaterniond(R).normalized();
+  out->t = t;
+  return true;
+}
+
+struct ReprojectionCost {
+  ReprojectionCost(const Eigen::Vector2d& xy, double focal) : xy_(xy), f_(focal) {}
+  template <typename T>
+  bool operator()(const T* q, const T* t, const T* p, T* r) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> Q(q);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tt(t), P(p);
+    const Eigen::Matrix<T, 3, 1> pc = Q * P + tt;
+    r[0] = (pc.x() / pc.z() - T(xy_.x())) * T(f_);
+    r[1] = (pc.y() / pc.z() - T(xy_.y())) * T(f_);
+    return true;
+  }
+  Eigen::Vector2d xy_;
+  double f_;
+};
+
+}  // namespace
+
+void pairParallax(const SfmFrame& a, const SfmFrame& b, double focal, double* parallax_px,
+                  int* common) {
+  std::map<int, Eigen::Vector2d> in_a;
+  for (size_t i = 0; i < a.ids.size(); ++i) in_a[a.ids[i]] = a.xy[i];
+  double sum = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < b.ids.size(); ++i) {
+    auto it = in_a.find(b.ids[i]);
+    if (it == in_a.end()) continue;
+    sum += (it->second - b.xy[i]).norm();
+    ++n;
+  }
+  *common = n;
+  *parallax_px = n > 0 ? focal * sum / n : 0.0;
+}
+
+bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmResult* result,
+              std::string* why_not) {
+  const int K = static_cast<int>(frames.size());
+  auto fail = [&](const std::string& s) {
+    if (why_not) *why_not = s;
+    return false;
+  };
+  if (K < 3) return fail("fewer than 3 frames");
+  const int r = K - 1;
+
+  // Initial pair: the oldest frame with enough parallax and correspondences to the newest.
+  int l = -1;
+  double best_parallax = 0.0;
+  int best_common = 0;
+  Eigen::Matrix3d R_rl;
+  Eigen::Vector3d t_rl;
+  int pair_inliers = 0;
+  for (int i = 0; i < r; ++i) {
+    double par;
+    int common;
+    pairParallax(frames[i], frames[r], opt.focal, &par, &common);
+    best_parallax = std::max(best_parallax, common >= opt.min_correspondences ? par : 0.0);
+    best_common = std::max(best_common, common);
+    if (common < opt.min_correspondences || par < opt.min_parallax_px) continue;
+    std::map<int, Eigen::Vector2d> in_i;
+    for (size_t j = 0; j < frames[i].ids.size(); ++j) in_i[frames[i].ids[j]] = frames[i].xy[j];
+    std::vector<cv::Point2d> pa, pb;
+    for (size_t j = 0; j < frames[r].ids.size(); ++j) {
+      auto it = in_i.find(frames[r].ids[j]);
+      if (it == in_i.end()) continue;
+      pa.emplace_back(it->second.x(), it->second.y());
+      pb.emplace_back(frames[r].xy[j].x(), frames[r].xy[j].y());
+    }
+    cv::Mat mask;
+    const cv::Mat E = cv::findEssentialMat(pa, pb, 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999,
+                                           opt.ransac_threshold_px / opt.focal, mask);
+    if (E.rows != 3 || E.cols != 3) continue;
+    cv::Mat Rcv, tcv;
+    const int good = cv::recoverPose(E, pa, pb, Rcv, tcv, 1.0, cv::Point2d(0, 0), mask);
+    if (good < opt.min_inliers) continue;
+    cv::cv2eigen(Rcv, R_rl);
+    cv::cv2eigen(tcv, t_rl);
+    pair_inliers = good;
+    l = i;
+    break;
+  }
+  if (l < 0) {
+    std::ostringstream ss;
+    ss.precision(3);
+    ss << "no frame pair with parallax >= " << opt.min_parallax_px << " px and >= "
+       << opt.min_correspondences << " correspondences (best parallax " << best_parallax
+       << " px, most common features " << best_common << ")";
+    return fail(ss.str());
+  }
+  (void)pair_inliers;
+
+  std::map<int, Track> tracks;
+  for (int k = 0; k < K; ++k)
+    for (size_t j = 0; j < frames[k].ids.size(); ++j)
+      tracks[frames[k].ids[j]].obs.emplace_back(k, frames[k].xy[j]);
+
+  std::vector<Pose> poses(K);
+  poses[l].known = true;
+  poses[r].known = true;
+  poses[r].q = Eigen::Quaterniond(R_rl).normalized();
+  poses[r].t = t_rl.normalized();
+  const double tri_err = opt.max_reprojection_px / opt.focal;
+  triangulateAll(&tracks, poses, tri_err);
+
+  // Register the frames between the pair, then the older ones, each from its neighbour's pose.
+  for (int k = l + 1; k < r; ++k) {
+    if (!registerByPnp(k, poses[k - 1], tracks, opt, &poses[k]))
+      return fail("PnP failed for frame " + std::to_string(k));
+    triangulateAll(&tracks, poses, tri_err);
+  }
+  for (int k = l - 1; k >= 0; --k) {
+    if (!registerByPnp(k, poses[k + 1], tracks, opt, &poses[k]))
+      return fail("PnP failed for frame " + std::to_string(k));
+    triangulateAll(&tracks, poses, tri_err);
+  }
+
+  // Bundle adjustment, twice: the second pass without the points the first
+  // one shows beyond max_reprojection_px (outliers the tracker let through).
+  std::vector<Eigen::Vector4d> qv(K);
+  for (int k = 0; k < K; ++k) qv[k] = poses[k].q.coeffs();
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      for (auto& kv : tracks) {
+        Track& tr = kv.second;
+        if (!tr.triangulated) continue;
+        for (const auto& o : tr.obs) {
+          const Eigen::Quaterniond q(qv[o.first]);
+          const Eigen::Vector3d pc = q.normalized() * tr.p + poses[o.first].t;
+          if (pc.z() < 1e-3 || opt.focal * (pc.head<2>() / pc.z() - o.second).norm() > opt.max_reprojection_px)
+            tr.triangulated = false;
+        }
+      }
+    }
+    ceres::Problem problem;
+    ceres::Manifold* quat = new ceres::EigenQuaternionManifold;  // shared; the problem deletes it once
+    for (int k = 0; k < K; ++k) {
+      problem.AddParameterBlock(qv[k].data(), 4, quat);
+      problem.AddParameterBlock(poses[k].t.data(), 3);
+    }
+    int n_obs = 0;
+    for (auto& kv : tracks) {
+      Track& tr = kv.second;
+      if (!tr.triangulated) continue;
+      for (const auto& o : tr.obs) {
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 4, 3, 3>(
+                new ReprojectionCost(o.second, opt.focal)),
+            new ceres::HuberLoss(1.0), qv[o.first].data(), poses[o.first].t.data(), tr.p.data());
+        ++n_obs;
+      }
+    }
+    if (n_obs == 0) return fail("no triangulated features");
+    // Gauge: frame l fixed; the baseline to frame r keeps its length, its direction is free.
+    problem.SetParameterBlockConstant(qv[l].data());
+    problem.SetParameterBlockConstant(poses[l].t.data());
+    problem.SetManifold(poses[r].t.data(), new ceres::SphereManifold<3>);
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    so.max_num_iterations = opt.max_ba_iterations;
+    so.max_solver_time_in_seconds = 0.2;
+    so.num_threads = 1;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    if (summary.termination_type == ceres::FAILURE) return fail("bundle adjustment failed");
+  }
+  for (int k = 0; k < K; ++k) poses[k].q = Eigen::Quaterniond(qv[k]).normalized();
+
+  // Drop points with a large error anywhere; the rest give the RMS.
+  double sq = 0.0;
+  int kept = 0;
+  std::map<int, Eigen::Vector3d> pts_l;
+  for (auto& kv : tracks) {
+    Track& tr = kv.second;
+    if (!tr.triangulated) continue;
+    bool ok = true;
+    double s = 0.0;
+    for (const auto& o : tr.obs) {
+      const Eigen::Vector3d pc = poses[o.first].q * tr.p + poses[o.first].t;
+      const double e = pc.z() > 1e-3 ? opt.focal * (pc.head<2>() / pc.z() - o.second).norm() : 1e9;
+      ok = ok && e < opt.max_reprojection_px;
+      s += e * e;
+    }
+    if (!ok) continue;
+    sq += s;
+    kept += static_cast<int>(tr.obs.size());
+    pts_l[kv.first] = tr.p;
+  }
+  if (kept == 0) return fail("no feature survives the bundle adjustment");
+  const double rms = std::sqrt(sq / kept);
+  if (rms > opt.max_final_rms_px) {
+    std::ostringstream ss;
+    ss << "bundle adjustment RMS " << rms << " px above " << opt.max_final_rms_px;
+    return fail(ss.str());
+  }
+
+  // Express in camera 0 with |p_c0_c(K-1)| = 1.
+  const Eigen::Quaterniond q_l_c0 = poses[0].q.conjugate();  // camera 0 -> world(l) rotation
+  const Eigen::Vector3d p_l_c0 = -(q_l_c0 * poses[0].t);     // camera 0 centre in world(l)
+  const Eigen::Quaterniond q_c0_l = q_l_c0.conjugate();
+  std::vector<Eigen::Quaterniond> q(K);
+  std::vector<Eigen::Vector3d> p(K);
+  for (int k = 0; k < K; ++k) {
+    const Eigen::Quaterniond q_l_ck = poses[k].q.conjugate();
+    const Eigen::Vector3d p_l_ck = -(q_l_ck * poses[k].t);
+    q[k] = (q_c0_l * q_l_ck).normalized();
+    p[k] = q_c0_l * (p_l_ck - p_l_c0);
+  }
+  const double scale = p[r].norm();
+  if (scale < 1e-9) return fail("degenerate reconstruction (no baseline)");
+  result->pair_first = l;
+  result->pair_second = r;
+  result->q_c0_c = q;
+  result->p_c0_c.resize(K);
+  for (int k = 0; k < K; ++k) result->p_c0_c[k] = p[k] / scale;
+  result->points.clear();
+  for (const auto& kv : pts_l) result->points[kv.first] = q_c0_l * (kv.second - p_l_c0) / scale;
+  result->rms_px = rms;
+  result->inliers = kept;
+  return true;
+}
+
+}  // namespace td_vio

@@ -1,0 +1,85 @@
+// td_vio_initialization_table: the initialiser's success table. Replays
+// simulator outputs (one folder per start time, rendered with td 0), each with
+// the image stamps relabelled to every offset in {0, +60, +120, -120, +180} ms,
+// through the initialiser with the covariance weighting and the td search on,
+// with the weighting off, and with the search off, and prints the success rate
+// (scale < 5 %, gravity < 1 deg, velocity < 0.1 m/s, td within 10 ms) by td.
+//
+//   td_vio_initialization_table [-v] <sim folder>...
+
+#include "td_vio/initialization/evaluation.h"
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+using namespace td_vio;
+
+int main(int argc, char** argv) {
+  bool verbose = false;
+  std::vector<std::string> dirs;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "-v")) verbose = true;
+    else dirs.push_back(argv[i]);
+  }
+  if (dirs.empty()) {
+    std::fprintf(stderr, "usage: %s [-v] <simulator output folder>...\n", argv[0]);
+    return 2;
+  }
+  const std::vector<double> tds = {0.0, 0.06, 0.12, -0.12, 0.18};
+  constexpr int kMethods = 4;
+  const char* names[kMethods] = {"weighted + td search", "unweighted (L2) + td search",
+                                 "weighted, no td search", "IMU covariance only + td search"};
+  int success[kMethods][5] = {}, total[5] = {};
+  double ms_sum = 0.0, ms_max = 0.0, t_init_sum = 0.0;
+  int ms_n = 0, n_init = 0;
+  for (const auto& dir : dirs) {
+    InitRecording base;
+    try {
+      base = loadSimulatorRun(dir);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s: %s\n", dir.c_str(), e.what());
+      return 1;
+    }
+    InitializerOptions opt = InitializerOptions::load(base.config);
+    opt.td_initial = 0.0;
+    for (size_t t = 0; t < tds.size(); ++t) {
+      const InitRecording rec = withExtraTimeOffset(base, tds[t] - base.td_true);
+      ++total[t];
+      for (int m = 0; m < kMethods; ++m) {
+        InitializerOptions o = opt;
+        o.model_visual_noise = (m != 3);
+        o.enable_covariance_weighting = (m != 1);
+        o.enable_td_search = (m != 2);
+        const ReplayOutcome r = replayInitializer(rec, o);
+        const bool ok = r.initialised && initSucceeded(r.error, rec.td_true);
+        success[m][t] += ok;
+        if (m == 0) {
+          if (r.ms_max > 0) ms_sum += r.ms_mean, ms_max = std::max(ms_max, r.ms_max), ++ms_n;
+          if (r.initialised) t_init_sum += r.t_init - rec.frames.front().stamp, ++n_init;
+        }
+        if (verbose)
+          std::printf("%-40s td %+4.0f ms  %-28s %s  t %.2f s  scale %.3f  g %.2f deg  v %.3f m/s  td est %+.1f ms  %s\n",
+                      dir.c_str(), tds[t] * 1e3, names[m], ok ? "OK  " : "FAIL",
+                      r.initialised ? r.t_init - rec.frames.front().stamp : -1.0, r.error.scale,
+                      r.error.gravity_deg, r.error.velocity, r.initialised ? r.state.td * 1e3 : NAN,
+                      r.initialised ? "" : r.last_why_not.c_str());
+      }
+    }
+    std::fflush(stdout);
+  }
+  std::printf("\nInitialiser success rate by td (%zu starts; scale < 5 %%, gravity < 1 deg, velocity < 0.1 m/s, td within 10 ms)\n\n",
+              dirs.size());
+  std::printf("| method | td 0 | +60 ms | +120 ms | -120 ms | +180 ms |\n|---|---|---|---|---|---|\n");
+  for (int m = 0; m < kMethods; ++m) {
+    std::printf("| %s |", names[m]);
+    for (size_t t = 0; t < tds.size(); ++t)
+      std::printf(" %.0f %% (%d/%d) |", 100.0 * success[m][t] / total[t], success[m][t], total[t]);
+    std::printf("\n");
+  }
+  std::printf("\nattempt time (weighted + td search): mean %.1f ms, max %.1f ms; mean time to initialise %.2f s after the first frame\n",
+              ms_n ? ms_sum / ms_n : 0.0, ms_max, n_init ? t_init_sum / n_init : 0.0);
+  return 0;
+}
