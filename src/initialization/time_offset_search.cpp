@@ -128,12 +128,19 @@ bool searchTimeOffset(const ImuBuffer& imu, const std::vector<double>& stamps,
   res->rms_rad = std::sqrt(res->cost / ra.residualCount());
   res->sigma = curvature > 0.0 ? std::sqrt(2.0 * var_r / curvature) : std::numeric_limits<double>::infinity();
   const bool at_edge = std::abs(best) == n;
-  if (at_edge || !(res->sigma <= opt.max_sigma)) {
+  // Distinct minimum: every offset 30 ms or more away must cost clearly more
+  // (a flat curve when the rotation does not change, or a second minimum).
+  res->contrast = std::numeric_limits<double>::infinity();
+  for (int i = -n; i <= n; ++i)
+    if (std::abs(i - best) * opt.coarse_step >= 0.03 - 1e-9)
+      res->contrast = std::min(res->contrast, res->grid_cost[i + n] / std::max(best_cost, 1e-300));
+  if (at_edge || !(res->sigma <= opt.max_sigma) || !(res->contrast >= opt.min_contrast)) {
     std::ostringstream ss;
     ss.precision(3);
     ss << "time offset not observable: best td " << res->td * 1e3 << " ms"
        << (at_edge ? " at the edge of the search range" : "") << ", sigma " << res->sigma * 1e3
-       << " ms (max " << opt.max_sigma * 1e3 << " ms); rotate the camera more";
+       << " ms (max " << opt.max_sigma * 1e3 << " ms), contrast " << res->contrast << " (min "
+       << opt.min_contrast << "); rotate the camera more";
     return fail(ss.str());
   }
   return true;

@@ -29,6 +29,8 @@ struct TimeOffsetOptions {
   int max_pair_gap = 3;        // rotations compared between frames k and k + 1 .. k + max_pair_gap
   double max_sigma = 0.006;    // [s] refused when the offset's standard deviation is larger
   int bias_iterations = 2;     // Gauss-Newton steps of the bias per candidate
+  // Offsets 30 ms or more from the best must cost this many times more.
+  double min_contrast = 3.0;
 };
 
 struct TimeOffsetResult {
@@ -37,6 +39,7 @@ struct TimeOffsetResult {
   double cost = 0.0;        // sum of squared rotation residuals [rad^2] at td
   double sigma = 0.0;       // standard deviation of td from the cost curvature [s]
   double rms_rad = 0.0;     // rotation residual RMS at td
+  double contrast = 0.0;    // lowest cost 30 ms or more away / cost at the best node
   int evaluations = 0;
   std::vector<double> grid_td, grid_cost;  // the coarse curve, for diagnostics
 };

@@ -1,0 +1,186 @@
+// The whole initialiser on simulated images through the real FeatureTracker:
+// every offset of the table, the InitialState timing contract (states
+// at t_k, camera at t_k + td by IMU propagation), the stationary start of
+// EuRoC V1_01, refusals and reset.
+#include "init_test_data.h"
+
+#include "td_vio/imu/propagation_cache.h"
+#include "td_vio/initialization/initializer.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+using namespace td_vio;
+using Eigen::Quaterniond;
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+namespace {
+
+const InitRecording& flight() {
+  static const InitRecording rec = loadSimulatorRun(init_test::simDir("init_v1_02_s10"));
+  return rec;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? NAN : v[v.size() / 2];
+}
+
+}  // namespace
+
+// The offsets, with the stamps relabelled (stamp = true time - td).
+TEST(Initializer, SimulatedFlightInitialisesForEveryOffset) {
+  const InitRecording& base = flight();
+  const InitializerOptions opt = InitializerOptions::load(base.config);
+  for (double td : {0.0, 0.06, 0.12, -0.12, 0.18}) {
+    const InitRecording rec = withExtraTimeOffset(base, td);
+    const ReplayOutcome r = replayInitializer(rec, opt);
+    ASSERT_TRUE(r.initialised) << "td " << td << ": " << r.last_why_not;
+    std::printf("td %+.3f: after %.2f s, scale err %.3f, gravity %.2f deg, velocity %.3f m/s, td est %+.4f, %.1f ms per attempt\n",
+                td, r.t_init - rec.frames.front().stamp, r.error.scale, r.error.gravity_deg,
+                r.error.velocity, r.state.td, r.ms_max);
+    // The success criterion.
+    EXPECT_TRUE(initSucceeded(r.error, rec.td_true))
+        << "scale " << r.error.scale << " gravity " << r.error.gravity_deg << " v " << r.error.velocity
+        << " td " << r.error.td;
+    // In flight from the first frame: the first full window (11 frames at 10
+    // Hz, plus up to 0.2 s while the IMU covers the offset search) suffices.
+    EXPECT_LT(r.t_init - rec.frames.front().stamp, 1.5);
+    const InitialState& s = r.state;
+    ASSERT_EQ(s.states.size(), 11u);
+    ASSERT_EQ(s.stamps.size(), 11u);
+    EXPECT_NEAR(s.g_w.z(), 9.81, 1e-9);
+    EXPECT_LT(s.states[0].p_w_b.norm(), 1e-9);  // origin at body 0
+    const Eigen::Matrix3d R0 = s.states[0].q_w_b.toRotationMatrix();
+    EXPECT_NEAR(std::atan2(R0(1, 0), R0(0, 0)), 0.0, 1e-9);  // yaw of body 0 zero
+    EXPECT_GT(s.p_w_f.size(), 100u);
+    // Gyro bias against the simulator's true bias (0.08 rad/s scale): 3 mrad/s.
+    EXPECT_LT((s.states[0].bg - groundTruthAt(rec.gt, s.stamps[0]).bg).norm(), 3e-3);
+  }
+}
+
+// The estimator projects landmarks with the pose at t_k + td propagated from
+// states[k]: that must reproject the features of frame k; the states used
+// as they are (no td) must not.
+TEST(Initializer, StatesAtImuTimesReprojectWithTheOffset) {
+  const InitRecording rec = withExtraTimeOffset(flight(), 0.12);
+  const InitializerOptions opt = InitializerOptions::load(rec.config);
+  const ReplayOutcome r = replayInitializer(rec, opt);
+  ASSERT_TRUE(r.initialised) << r.last_why_not;
+  const InitialState& s = r.state;
+  ImuBuffer imu;
+  for (const auto& x : rec.imu) imu.push(x);
+  std::map<double, const TrackedFrame*> by_stamp;
+  for (const auto& f : rec.frames) by_stamp[f.stamp] = &f;
+  std::vector<double> err_td, err_none;
+  for (size_t k = 0; k < s.states.size(); ++k) {
+    const TrackedFrame& f = *by_stamp.at(s.stamps[k]);
+    PropagationCache cache(s.stamps[k], imu.around(s.stamps[k] + 0.5 * s.td, 0.5 * std::abs(s.td) + 0.02),
+                           s.states[k].ba, s.states[k].bg);
+    const PropagatedState ps = cache.propagate(s.states[k], s.td, s.g_w);
+    for (size_t i = 0; i < f.ids.size(); ++i) {
+      auto it = s.p_w_f.find(f.ids[i]);
+      if (it == s.p_w_f.end()) continue;
+      auto project = [&](const Quaterniond& q_w_b, const Vector3d& p_w_b) {
+        const Vector3d pb = q_w_b.conjugate() * (it->second - p_w_b);
+        const Vector3d pc = s.R_b_c.transpose() * (pb - s.p_b_c);
+        return 460.0 * (pc.head<2>() / pc.z() - f.xy[i]).norm();
+      };
+      err_td.push_back(project(ps.q_w_b, ps.p_w_b));
+      err_none.push_back(project(s.states[k].q_w_b, s.states[k].p_w_b));
+    }
+  }
+  ASSERT_GT(err_td.size(), 500u);
+  std::printf("median reprojection error: %.2f px with the offset, %.2f px without\n", median(err_td),
+              median(err_none));
+  // SfM residuals are ~0.3 px; the back-and-forth integration over 120 ms
+  // with the initial biases adds little: well below 1 px.
+  EXPECT_LT(median(err_td), 1.0);
+  EXPECT_GT(median(err_none), 5.0 * median(err_td));
+}
+
+// V1_01 stands still for ~3 s of this clip, then takes off: the initialiser
+// refuses (no parallax, no excitation, no observable offset) and initialises
+// once the MAV flies.
+TEST(Initializer, WaitsThroughTheStationaryStartOfV1_01) {
+  const InitRecording rec = loadSimulatorRun(init_test::simDir("init_v1_01_takeoff"));
+  const InitializerOptions opt = InitializerOptions::load(rec.config);
+  Initializer init(opt);
+  size_t i = 0;
+  int refusals = 0;
+  bool done = false;
+  InitialState st;
+  double t_done = 0.0;
+  std::string why;
+  for (const auto& f : rec.frames) {
+    while (i < rec.imu.size() && rec.imu[i].t <= f.stamp + 0.3) init.addImu(rec.imu[i++]);
+    init.addFrame(f);
+    if (!init.windowFull()) continue;
+    if (init.tryInitialize(&st, &why)) {
+      done = true;
+      t_done = f.stamp;
+      break;
+    }
+    ++refusals;
+    const double speed = groundTruthAt(rec.gt, f.stamp).v_w_b.norm();
+    // While standing still the refusal names a missing excitation.
+    if (speed < 0.01)
+      EXPECT_TRUE(why.find("parallax") != std::string::npos || why.find("excitation") != std::string::npos ||
+                  why.find("not observable") != std::string::npos)
+          << why;
+  }
+  ASSERT_TRUE(done) << why;
+  EXPECT_GT(refusals, 5);
+  // Take-off: the first time the true speed exceeds 0.1 m/s.
+  double t_motion = 0.0;
+  for (const auto& g : rec.gt)
+    if (g.x.v_w_b.norm() > 0.1) {
+      t_motion = g.t;
+      break;
+    }
+  std::printf("take-off at %.2f s of the clip, initialised at %.2f s after %d refusals\n",
+              t_motion - rec.frames.front().stamp, t_done - rec.frames.front().stamp, refusals);
+  EXPECT_GT(t_done, t_motion);
+  const InitError e = evaluateInitialState(st, rec.gt, rec.td_true);
+  EXPECT_TRUE(initSucceeded(e, rec.td_true))
+      << "scale " << e.scale << " gravity " << e.gravity_deg << " v " << e.velocity << " td " << e.td;
+}
+
+TEST(Initializer, RefusesWithTooFewFeaturesAndResets) {
+  const InitRecording& rec = flight();
+  InitializerOptions opt = InitializerOptions::load(rec.config);
+  Initializer init(opt);
+  size_t i = 0;
+  for (size_t n = 0; n < 15; ++n) {
+    TrackedFrame f = rec.frames[n];
+    f.ids.resize(10), f.xy.resize(10), f.uv.resize(10), f.velocity.resize(10), f.track_len.resize(10);
+    while (i < rec.imu.size() && rec.imu[i].t <= f.stamp + 0.3) init.addImu(rec.imu[i++]);
+    init.addFrame(f);
+  }
+  ASSERT_TRUE(init.windowFull());
+  InitialState st;
+  std::string why;
+  EXPECT_FALSE(init.tryInitialize(&st, &why));
+  EXPECT_NE(why.find("too few features"), std::string::npos) << why;
+  init.reset();
+  EXPECT_EQ(init.windowSize(), 0u);
+  EXPECT_TRUE(init.imu().empty());
+  EXPECT_FALSE(init.tryInitialize(&st, &why));
+  EXPECT_NE(why.find("collecting frames"), std::string::npos) << why;
+}
+
+// A restart of the tracker empties the window.
+TEST(Initializer, TrackerRestartEmptiesTheWindow) {
+  const InitRecording& rec = flight();
+  Initializer init(InitializerOptions::load(rec.config));
+  for (size_t n = 0; n < 5; ++n) init.addFrame(rec.frames[n]);
+  EXPECT_EQ(init.windowSize(), 5u);
+  TrackedFrame f = rec.frames[5];
+  f.restart = true;
+  init.addFrame(f);
+  EXPECT_EQ(init.windowSize(), 1u);
+  init.addFrame(rec.frames[2]);  // time going back
+  EXPECT_EQ(init.windowSize(), 1u);
+}
