@@ -1,0 +1,32 @@
+# Estimator: the Ceres sliding window (core, ROS-free), its factors and tests.
+add_library(td_vio_estimator
+  src/estimator/parameter_blocks.cpp
+  src/estimator/imu_factor.cpp
+  src/estimator/reprojection_factor.cpp
+  src/estimator/marginalization.cpp
+  src/estimator/estimator.cpp
+)
+target_link_libraries(td_vio_estimator PUBLIC td_vio_core)
+install(TARGETS td_vio_estimator
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  td_vio_gtest(test_estimator_factors test/estimator/test_factors.cpp)
+  target_link_libraries(test_estimator_factors td_vio_estimator)
+endif()
+
+# Pipeline (tracker -> initialiser -> estimator), ROS-free.
+add_library(td_vio_pipeline src/pipeline/pipeline.cpp)
+target_link_libraries(td_vio_pipeline PUBLIC td_vio_estimator)
+install(TARGETS td_vio_pipeline
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  td_vio_sim_dataset(ci_v1_01_gs_tdp060)
+  td_vio_gtest(test_pipeline test/pipeline/test_pipeline.cpp)
+  target_link_libraries(test_pipeline td_vio_pipeline)
+  target_compile_definitions(test_pipeline PRIVATE TD_VIO_SIM_DATA="${TD_VIO_SIM_DATA}")
+  add_dependencies(test_pipeline td_vio_sim_ci_v1_01_gs_td0 td_vio_sim_ci_v1_01_gs_tdp060)
+endif()

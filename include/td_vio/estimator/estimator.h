@@ -1,0 +1,145 @@
+#pragma once
+// The sliding-window estimator of td_vio (sections 3 and 4 of the paper): a
+// window of keyframes plus the most recent frames, each with position,
+// velocity, rotation, biases and its own camera-IMU time offset td_k, solved
+// with Ceres. Keyframes leaving the window are marginalised into a prior;
+// recent frames that are not keyframes drop their visual measurements and
+// their IMU is merged into the next frame's preintegration. ROS-free.
+
+#include "td_vio/estimator/marginalization.h"
+#include "td_vio/estimator/reprojection_factor.h"
+#include "td_vio/frontend/feature_tracker.h"
+#include "td_vio/imu/imu_buffer.h"
+#include "td_vio/imu/preintegration.h"
+#include "td_vio/initialization/initial_state.h"
+
+#include <ceres/loss_function.h>
+#include <ceres/manifold.h>
+
+#include <deque>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace td_vio {
+
+struct EstimatorOptions {
+  int num_keyframes = 8;      // N_kf
+  int num_recent = 3;         // N_nkf: newest frames, before they become keyframes or leave
+  bool estimate_td = true;
+  bool single_td = false;     // one td shared by the window (the paper's "Ours-fix")
+  double sigma_o = 0.005;     // td random walk [s/sqrt(s)]
+  double td = 0.0;            // initial td when the initialiser gives none [s]
+  bool rolling_shutter = false;
+  double rolling_shutter_tr = 0.0;  // readout time: the middle row is tr/2 after the first
+  int estimate_extrinsic = 0;       // VINS-Mono: 0 fixed, 1 refine, 2 calibrate (refined here)
+  Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
+  ImuNoise noise;
+  double g_norm = 9.81;
+  int max_num_iterations = 8;
+  double max_solver_time = 0.04;  // [s]
+  double keyframe_parallax = 10.0;  // [px] on VINS-Mono's virtual 460 px focal length
+  int min_tracked_for_keyframe = 20;
+  double focal = 460.0;             // residual weight: focal / 1.5 on the normalised plane
+  int num_threads = 2;
+
+  // VINS-Mono keys (estimate_td, td, rolling_shutter(_tr), estimate_extrinsic,
+  // extrinsicRotation/Translation, acc_n.., g_norm, max_solver_time,
+  // max_num_iterations, keyframe_parallax) plus td_vio's optional sigma_o,
+  // num_keyframes, num_recent_frames, single_td.
+  static EstimatorOptions load(const std::string& yaml_path);
+};
+
+struct EstimatorOutput {
+  double stamp = 0.0;        // image stamp t_k (image clock; the state's IMU time)
+  double td = 0.0;           // td_k
+  NavState state;            // at IMU time t_k
+  // Body pose at the corrected image time t_k + td_k, where the image was taken.
+  double t_corrected = 0.0;
+  Eigen::Vector3d p_w_b_corrected = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_w_b_corrected = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d v_w_b_corrected = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
+  bool keyframe = false;
+  int landmarks = 0;      // landmarks used in the solve
+  double solve_ms = 0.0;
+  double marginalization_ms = 0.0;
+  int iterations = 0;           // solver iterations
+  double evaluation_ms = 0.0;   // residual and Jacobian evaluation inside the solve
+  double linear_solver_ms = 0.0;
+};
+
+class Estimator {
+ public:
+  explicit Estimator(const EstimatorOptions& options);
+  ~Estimator();
+
+  // IMU readings in time order; rejected ones are reported, never stored.
+  ImuPushResult addImu(const ImuSample& s);
+
+  // Starts the window from an initial state; frames: the tracked frames of
+  // the state's stamps (others are ignored).
+  void initialize(const InitialState& init, const std::vector<TrackedFrame>& frames);
+
+  // Processes one frame after initialisation (its stamp after the last one).
+  // Returns false when IMU does not yet cover the frame (call again later).
+  bool processFrame(const TrackedFrame& frame, EstimatorOutput* out);
+
+  bool initialized() const { return initialized_; }
+  // Set when a failure made the estimator reset itself; cleared by initialize().
+  const std::string& failureReason() const { return failure_; }
+  void reset(const std::string& why);
+
+  // Window sizes can change while running: shrinking marginalises the excess
+  // on the next frame, growing lets the window fill.
+  void setWindowSizes(int num_keyframes, int num_recent);
+  void setSigmaO(double sigma_o) { opt_.sigma_o = sigma_o; }
+  const EstimatorOptions& options() const { return opt_; }
+  const ImuBuffer& imu() const { return imu_; }
+  size_t windowSize() const { return window_.size(); }
+  // Landmarks currently in the window (world frame).
+  std::map<int, Eigen::Vector3d> landmarks() const;
+
+ private:
+  struct Frame;
+  struct Landmark {
+    double p_w_f[3] = {0, 0, 0};
+    bool triangulated = false;
+  };
+  class PropagationUpdater;
+
+  std::unique_ptr<Frame> makeFrame(const TrackedFrame& f, const NavState& x, double td);
+  bool buildCache(Frame* f);
+  void updatePropagation();
+  void triangulate();
+  void solve(EstimatorOutput* out);
+  void rejectOutliers();
+  std::string checkFailure(const NavState& before) const;
+  void slideWindow(double* marg_ms);
+  void marginalizeOldest();
+  void dropFrame(size_t index);
+  void pruneLandmarks();
+  void addVisualFactors(Marginalization* m, const std::set<int>& ids, Frame* dropped);
+  NavState stateOf(const Frame& f) const;
+  void fillOutput(EstimatorOutput* out) const;
+
+  EstimatorOptions opt_;
+  ImuBuffer imu_;
+  Eigen::Vector3d g_w_;
+  bool initialized_ = false;
+  std::string failure_;
+  std::deque<std::unique_ptr<Frame>> window_;
+  std::map<int, Landmark> landmarks_;
+  double extrinsic_[7];
+  double shared_td_ = 0.0;
+  std::shared_ptr<Marginalization> prior_;
+  std::unique_ptr<ceres::LossFunction> loss_;
+  std::unique_ptr<ceres::Manifold> pose_manifold_;
+  std::unique_ptr<ceres::Manifold> frame_manifold_;
+  int solve_landmarks_ = 0;
+};
+
+}  // namespace td_vio

@@ -1,0 +1,575 @@
+#include "td_vio/estimator/estimator.h"
+
+#include "td_vio/config/yaml_reader.h"
+#include "td_vio/estimator/imu_factor.h"
+#include "td_vio/estimator/parameter_blocks.h"
+#include "td_vio/estimator/time_offset_factor.h"
+#include "td_vio/math/so3.h"
+
+#include <ceres/ceres.h>
+#include <Eigen/SVD>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+
+namespace td_vio {
+
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+namespace {
+
+double nowMs() {
+  return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+// --- options
+
+EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
+  const YamlReader y(yaml_path);
+  EstimatorOptions o;
+  o.estimate_td = y.integer("estimate_td") != 0;
+  o.td = y.number("td");
+  o.rolling_shutter = y.integer("rolling_shutter", 0) != 0;
+  o.rolling_shutter_tr = y.number("rolling_shutter_tr", 0.0);
+  o.estimate_extrinsic = y.integer("estimate_extrinsic");
+  if (o.estimate_extrinsic < 0 || o.estimate_extrinsic > 2)
+    throw ConfigError(yaml_path + ": key 'estimate_extrinsic' must be 0, 1 or 2");
+  if (o.estimate_extrinsic != 2 || y.has("extrinsicRotation")) {
+    const cv::Mat R = y.matrix("extrinsicRotation", 3, 3), t = y.matrix("extrinsicTranslation", 3, 1);
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) o.R_b_c(r, c) = R.at<double>(r, c);
+      o.p_b_c[r] = t.at<double>(r);
+    }
+    Eigen::JacobiSVD<Matrix3d> svd(o.R_b_c, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    if ((o.R_b_c.transpose() * o.R_b_c - Matrix3d::Identity()).norm() > 1e-3)
+      throw ConfigError(yaml_path + ": key 'extrinsicRotation' is not a rotation matrix");
+    o.R_b_c = svd.matrixU() * svd.matrixV().transpose();
+  }
+  const ImuConfig imu = loadImuConfig(yaml_path);
+  o.noise = imu.noise;
+  o.g_norm = imu.g_norm;
+  o.max_solver_time = y.number("max_solver_time");
+  o.max_num_iterations = y.integer("max_num_iterations");
+  o.keyframe_parallax = y.number("keyframe_parallax");
+  o.sigma_o = y.number("sigma_o", o.sigma_o);
+  o.num_keyframes = y.integer("num_keyframes", o.num_keyframes);
+  o.num_recent = y.integer("num_recent_frames", o.num_recent);
+  o.single_td = y.integer("single_td", 0) != 0;
+  if (o.num_keyframes < 2 || o.num_recent < 1)
+    throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
+  if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
+  if (o.max_num_iterations < 1) throw ConfigError(yaml_path + ": key 'max_num_iterations' must be >= 1");
+  return o;
+}
+
+// --- window frame
+
+struct Estimator::Frame {
+  double stamp = 0.0;
+  bool keyframe = false;  // decided on arrival (parallax, tracked count)
+  bool promoted = false;  // left the recent zone as a keyframe
+  double x[kFrameSize];  // p, q, v, ba, bg
+  double td_own = 0.0;
+  double* td = &td_own;
+  std::shared_ptr<Preintegration> pre_in;  // from the previous window frame to this one
+  std::vector<ImuSample> imu_in;           // its readings, kept for merging
+  std::shared_ptr<FramePropagation> prop = std::make_shared<FramePropagation>();
+  std::map<int, Vector2d> obs;
+};
+
+class Estimator::PropagationUpdater : public ceres::EvaluationCallback {
+ public:
+  explicit PropagationUpdater(Estimator* e) : e_(e) {}
+  void PrepareForEvaluation(bool, bool new_evaluation_point) override {
+    if (new_evaluation_point || !done_) e_->updatePropagation();
+    done_ = true;
+  }
+
+ private:
+  Estimator* e_;
+  bool done_ = false;
+};
+
+Estimator::Estimator(const EstimatorOptions& options)
+    : opt_(options), imu_(0.1), g_w_(0.0, 0.0, options.g_norm), loss_(new ceres::CauchyLoss(1.0)),
+      pose_manifold_(new PoseManifold), frame_manifold_(new FrameStateManifold) {
+  reset("");
+}
+
+Estimator::~Estimator() = default;
+
+ImuPushResult Estimator::addImu(const ImuSample& s) { return imu_.push(s); }
+
+void Estimator::reset(const std::string& why) {
+  window_.clear();
+  landmarks_.clear();
+  prior_.reset();
+  initialized_ = false;
+  failure_ = why;
+  Eigen::Map<Vector3d>{extrinsic_} = opt_.p_b_c;
+  Eigen::Map<Quaterniond>{extrinsic_ + 3} = Quaterniond(opt_.R_b_c).normalized();
+}
+
+void Estimator::setWindowSizes(int num_keyframes, int num_recent) {
+  opt_.num_keyframes = std::max(2, num_keyframes);
+  opt_.num_recent = std::max(1, num_recent);
+}
+
+NavState Estimator::stateOf(const Frame& f) const {
+  NavState x;
+  x.p_w_b = posePosition(f.x);
+  x.q_w_b = poseRotation(f.x).normalized();
+  x.v_w_b = Vector3d(f.x + kFrameV);
+  x.ba = Vector3d(f.x + kFrameBa);
+  x.bg = Vector3d(f.x + kFrameBg);
+  return x;
+}
+
+std::unique_ptr<Estimator::Frame> Estimator::makeFrame(const TrackedFrame& t, const NavState& x, double td) {
+  auto f = std::make_unique<Frame>();
+  f->stamp = t.stamp;
+  Eigen::Map<Vector3d>{f->x + kFrameP} = x.p_w_b;
+  Eigen::Map<Quaterniond>{f->x + kFrameQ} = x.q_w_b.normalized();
+  Eigen::Map<Vector3d>{f->x + kFrameV} = x.v_w_b;
+  Eigen::Map<Vector3d>{f->x + kFrameBa} = x.ba;
+  Eigen::Map<Vector3d>{f->x + kFrameBg} = x.bg;
+  if (opt_.single_td) {
+    f->td = &shared_td_;
+  } else {
+    f->td_own = td;
+  }
+  for (size_t i = 0; i < t.size(); ++i) f->obs[t.ids[i]] = t.xy[i];
+  return f;
+}
+
+bool Estimator::buildCache(Frame* f) {
+  // Readings around t_k wide enough for the offset and its changes in a solve.
+  const double half_span = std::min(0.35, std::max(0.1, std::abs(*f->td) + 0.08));
+  if (imu_.empty() || imu_.front().t > f->stamp - half_span || imu_.back().t < f->stamp + half_span) return false;
+  const NavState x = stateOf(*f);
+  f->prop->cache = std::make_shared<PropagationCache>(f->stamp, imu_.around(f->stamp, half_span), x.ba, x.bg);
+  return true;
+}
+
+void Estimator::updatePropagation() {
+  for (auto& f : window_) f->prop->update(f->x, f->td, g_w_);
+}
+
+void Estimator::initialize(const InitialState& init, const std::vector<TrackedFrame>& frames) {
+  reset("");
+  std::map<double, const TrackedFrame*> by_stamp;
+  for (const TrackedFrame& t : frames) by_stamp[t.stamp] = &t;
+  const size_t n = init.states.size();
+  const size_t keep = std::min(n, static_cast<size_t>(opt_.num_keyframes + opt_.num_recent));
+  shared_td_ = init.td;
+  for (size_t k = n - keep; k < n; ++k) {
+    auto it = by_stamp.find(init.stamps[k]);
+    if (it == by_stamp.end()) continue;
+    auto f = makeFrame(*it->second, init.states[k], init.td);
+    if (!window_.empty()) {
+      f->imu_in = imu_.between(window_.back()->stamp, f->stamp);
+      const NavState prev = stateOf(*window_.back());
+      f->pre_in = std::make_shared<Preintegration>(f->imu_in.front(), prev.ba, prev.bg, opt_.noise);
+      for (size_t i = 1; i < f->imu_in.size(); ++i) f->pre_in->push(f->imu_in[i]);
+    }
+    if (!buildCache(f.get())) continue;
+    window_.push_back(std::move(f));
+  }
+  // The newest num_recent frames start in the recent zone, the others as keyframes.
+  for (size_t k = 0; k < window_.size(); ++k) {
+    const bool recent = k + opt_.num_recent >= window_.size();
+    window_[k]->keyframe = true;
+    window_[k]->promoted = !recent;
+  }
+  Eigen::Map<Vector3d>{extrinsic_} = init.p_b_c;
+  Eigen::Map<Quaterniond>{extrinsic_ + 3} = Quaterniond(init.R_b_c).normalized();
+  for (const auto& [id, p] : init.p_w_f) {
+    Landmark& l = landmarks_[id];
+    Eigen::Map<Vector3d>{l.p_w_f} = p;
+    l.triangulated = true;
+  }
+  initialized_ = window_.size() >= 2;
+  if (initialized_) {
+    updatePropagation();
+    triangulate();
+  } else {
+    failure_ = "initial state has fewer than 2 frames with IMU around them";
+  }
+}
+
+void Estimator::triangulate() {
+  std::map<int, std::vector<std::pair<const Frame*, Vector2d>>> obs;
+  for (const auto& f : window_)
+    for (const auto& [id, xy] : f->obs) obs[id].emplace_back(f.get(), xy);
+  const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
+  const Vector3d p_b_c = posePosition(extrinsic_);
+  for (const auto& [id, list] : obs) {
+    if (list.size() < 2) continue;
+    Landmark& l = landmarks_[id];
+    if (l.triangulated) continue;
+    // Linear triangulation with the camera poses at the corrected times.
+    Eigen::MatrixXd A(2 * list.size(), 4);
+    std::vector<Matrix3d> R_c_w(list.size());
+    std::vector<Vector3d> t_c_w(list.size());
+    for (size_t i = 0; i < list.size(); ++i) {
+      const PropagatedState& s = list[i].first->prop->state;
+      const Quaterniond q_w_c = s.q_w_b * q_b_c;
+      const Vector3d p_w_c = s.p_w_b + s.q_w_b * p_b_c;
+      R_c_w[i] = q_w_c.toRotationMatrix().transpose();
+      t_c_w[i] = -R_c_w[i] * p_w_c;
+      Eigen::Matrix<double, 3, 4> P;
+      P << R_c_w[i], t_c_w[i];
+      const Vector2d& xy = list[i].second;
+      A.row(2 * i) = xy.x() * P.row(2) - P.row(0);
+      A.row(2 * i + 1) = xy.y() * P.row(2) - P.row(1);
+    }
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+    const Eigen::Vector4d h = svd.matrixV().col(3);
+    if (std::abs(h[3]) < 1e-12) continue;
+    const Vector3d p = h.head<3>() / h[3];
+    // Depth in front of every camera and a parallax angle of 1 deg or more.
+    bool ok = true;
+    double max_angle = 0.0;
+    const Vector3d ray0 = (R_c_w[0].transpose() * Vector3d(list[0].second.x(), list[0].second.y(), 1)).normalized();
+    for (size_t i = 0; i < list.size() && ok; ++i) {
+      const Vector3d pc = R_c_w[i] * p + t_c_w[i];
+      if (pc.z() < 0.1 || pc.z() > 100.0) ok = false;
+      const Vector3d ray = (R_c_w[i].transpose() * Vector3d(list[i].second.x(), list[i].second.y(), 1)).normalized();
+      max_angle = std::max(max_angle, std::acos(std::min(1.0, ray.dot(ray0))));
+    }
+    if (!ok || max_angle < 1.0 * M_PI / 180.0) continue;
+    Eigen::Map<Vector3d>{l.p_w_f} = p;
+    l.triangulated = true;
+  }
+}
+
+void Estimator::addVisualFactors(Marginalization* m, const std::set<int>& ids, Frame* dropped) {
+  const double w = opt_.focal / 1.5;
+  std::set<double*> drop_frame;
+  if (dropped) drop_frame = {dropped->x, dropped->td};
+  if (opt_.single_td) drop_frame.erase(&shared_td_);
+  for (const auto& f : window_)
+    for (const auto& [id, xy] : f->obs) {
+      if (!ids.count(id)) continue;
+      Landmark& l = landmarks_[id];
+      std::set<double*> drop = drop_frame;
+      drop.insert(l.p_w_f);
+      m->addFactor(std::make_unique<ReprojectionFactor>(xy, f->prop, w), loss_.get(),
+                   {f->x, f->td, extrinsic_, l.p_w_f}, drop);
+    }
+}
+
+void Estimator::solve(EstimatorOutput* out) {
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  PropagationUpdater updater(this);
+  po.evaluation_callback = &updater;
+  ceres::Problem problem(po);
+
+  for (auto& f : window_) {
+    problem.AddParameterBlock(f->x, kFrameSize, frame_manifold_.get());
+    problem.AddParameterBlock(f->td, 1);
+    if (!opt_.estimate_td) problem.SetParameterBlockConstant(f->td);
+  }
+  problem.AddParameterBlock(extrinsic_, 7, pose_manifold_.get());
+  if (opt_.estimate_extrinsic == 0) problem.SetParameterBlockConstant(extrinsic_);
+
+  if (prior_) problem.AddResidualBlock(new MarginalizationFactor(prior_), nullptr, prior_->keptBlocks());
+  for (size_t k = 1; k < window_.size(); ++k) {
+    Frame* a = window_[k - 1].get();
+    Frame* b = window_[k].get();
+    if (b->pre_in && b->pre_in->dt() < 10.0) {
+      const NavState xa = stateOf(*a);
+      if (b->pre_in->needsRepropagation(xa.ba, xa.bg)) b->pre_in->repropagate(xa.ba, xa.bg);
+      problem.AddResidualBlock(new ImuFactor(b->pre_in, g_w_), nullptr, a->x, b->x);
+    }
+    if (opt_.estimate_td && !opt_.single_td)
+      problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, opt_.sigma_o), nullptr, a->td, b->td);
+  }
+  // Visual factors: triangulated landmarks seen at least twice.
+  std::map<int, int> count;
+  for (const auto& f : window_)
+    for (const auto& [id, xy] : f->obs) ++count[id];
+  const double w = opt_.focal / 1.5;
+  std::set<int> used;
+  for (const auto& f : window_)
+    for (const auto& [id, xy] : f->obs) {
+      auto it = landmarks_.find(id);
+      if (it == landmarks_.end() || !it->second.triangulated || count[id] < 2) continue;
+      problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->x, f->td, extrinsic_,
+                               it->second.p_w_f);
+      used.insert(id);
+    }
+  solve_landmarks_ = static_cast<int>(used.size());
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.max_num_iterations = opt_.max_num_iterations;
+  so.max_solver_time_in_seconds = opt_.max_solver_time;
+  so.num_threads = opt_.num_threads;
+  so.minimizer_progress_to_stdout = false;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  const double t0 = nowMs();
+  ceres::Solve(so, &problem, &summary);
+  if (out) {
+    out->solve_ms = nowMs() - t0;
+    out->landmarks = solve_landmarks_;
+    out->iterations = static_cast<int>(summary.iterations.size());
+    out->evaluation_ms = 1e3 * (summary.residual_evaluation_time_in_seconds + summary.jacobian_evaluation_time_in_seconds);
+    out->linear_solver_ms = 1e3 * summary.linear_solver_time_in_seconds;
+  }
+  updatePropagation();
+}
+
+void Estimator::rejectOutliers() {
+  // Landmarks whose mean reprojection error exceeds 3 px (at 460 px focal) or
+  // that fall behind a camera are removed with their observations.
+  const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
+  const Vector3d p_b_c = posePosition(extrinsic_);
+  std::map<int, std::pair<double, int>> err;
+  std::set<int> bad;
+  for (const auto& f : window_) {
+    const PropagatedState& s = f->prop->state;
+    for (const auto& [id, xy] : f->obs) {
+      auto it = landmarks_.find(id);
+      if (it == landmarks_.end() || !it->second.triangulated) continue;
+      const Vector3d pc = q_b_c.conjugate() * (s.q_w_b.conjugate() * (Eigen::Map<const Vector3d>(it->second.p_w_f) - s.p_w_b) - p_b_c);
+      if (pc.z() < 0.05) {
+        bad.insert(id);
+        continue;
+      }
+      auto& e = err[id];
+      e.first += (pc.head<2>() / pc.z() - xy).norm() * opt_.focal;
+      e.second += 1;
+    }
+  }
+  for (const auto& [id, e] : err)
+    if (e.first / e.second > 3.0) bad.insert(id);
+  for (int id : bad) {
+    landmarks_.erase(id);
+    for (auto& f : window_) f->obs.erase(id);
+  }
+}
+
+std::string Estimator::checkFailure(const NavState& before) const {
+  const NavState x = stateOf(*window_.back());
+  if (x.ba.norm() > 2.5) return "accelerometer bias estimate above 2.5 m/s^2";
+  if (x.bg.norm() > 1.0) return "gyroscope bias estimate above 1.0 rad/s";
+  if ((x.p_w_b - before.p_w_b).norm() > 5.0) return "position jumped by more than 5 m in one frame";
+  if (math::logQuat(before.q_w_b.conjugate() * x.q_w_b).norm() > 50.0 * M_PI / 180.0)
+    return "rotation jumped by more than 50 deg in one frame";
+  if (!x.p_w_b.allFinite() || !x.v_w_b.allFinite()) return "state is not finite";
+  if (std::abs(*window_.back()->td) > 0.3) return "time offset estimate beyond 300 ms";
+  return "";
+}
+
+void Estimator::marginalizeOldest() {
+  Frame* f0 = window_[0].get();
+  auto m = std::make_shared<Marginalization>();
+  std::set<double*> drop0 = {f0->x, f0->td};
+  if (opt_.single_td) drop0.erase(&shared_td_);
+  if (prior_) {
+    std::set<double*> drop;
+    for (double* b : prior_->keptBlocks())
+      if (drop0.count(b)) drop.insert(b);
+    m->addFactor(std::make_unique<MarginalizationFactor>(prior_), nullptr, prior_->keptBlocks(), drop);
+  }
+  if (window_.size() > 1) {
+    Frame* f1 = window_[1].get();
+    if (f1->pre_in && f1->pre_in->dt() < 10.0)
+      m->addFactor(std::make_unique<ImuFactor>(f1->pre_in, g_w_), nullptr, {f0->x, f1->x}, {f0->x});
+    if (opt_.estimate_td && !opt_.single_td)
+      m->addFactor(std::make_unique<TimeOffsetFactor>(f1->stamp - f0->stamp, opt_.sigma_o), nullptr,
+                   {f0->td, f1->td}, {f0->td});
+  }
+  // Landmarks seen in the oldest frame go with all their observations (as in
+  // VINS-Mono); they continue afterwards as new blocks at the same position.
+  std::map<int, int> count;
+  for (const auto& f : window_)
+    for (const auto& [id, xy] : f->obs) ++count[id];
+  std::set<int> ids;
+  for (const auto& [id, xy] : f0->obs) {
+    auto it = landmarks_.find(id);
+    if (it != landmarks_.end() && it->second.triangulated && count[id] >= 2) ids.insert(id);
+  }
+  addVisualFactors(m.get(), ids, f0);
+  if (m->marginalize()) {
+    prior_ = m;
+  } else {
+    prior_.reset();
+  }
+  window_.pop_front();
+  if (!window_.empty()) {
+    window_.front()->pre_in.reset();
+    window_.front()->imu_in.clear();
+  }
+  pruneLandmarks();
+}
+
+void Estimator::pruneLandmarks() {
+  std::set<int> seen;
+  for (const auto& f : window_)
+    for (const auto& [id, xy] : f->obs) seen.insert(id);
+  for (auto it = landmarks_.begin(); it != landmarks_.end();)
+    it = seen.count(it->first) ? std::next(it) : landmarks_.erase(it);
+}
+
+void Estimator::dropFrame(size_t index) {
+  Frame* f = window_[index].get();
+  // If the prior still holds the frame's states, eliminate them from it alone.
+  if (prior_ && (prior_->involves(f->x) || prior_->involves(f->td))) {
+    auto m = std::make_shared<Marginalization>();
+    std::set<double*> drop = {f->x};
+    if (!opt_.single_td) drop.insert(f->td);
+    m->addFactor(std::make_unique<MarginalizationFactor>(prior_), nullptr, prior_->keptBlocks(), drop);
+    if (m->marginalize()) prior_ = m;
+    else prior_.reset();
+  }
+  // Its IMU joins the next frame's preintegration.
+  if (index + 1 < window_.size()) {
+    Frame* next = window_[index + 1].get();
+    if (f->pre_in && next->pre_in && index > 0) {
+      std::vector<ImuSample> merged = f->imu_in;
+      merged.insert(merged.end(), next->imu_in.begin() + 1, next->imu_in.end());
+      const NavState prev = stateOf(*window_[index - 1]);
+      auto pre = std::make_shared<Preintegration>(merged.front(), prev.ba, prev.bg, opt_.noise);
+      for (size_t i = 1; i < merged.size(); ++i) pre->push(merged[i]);
+      next->pre_in = pre;
+      next->imu_in = std::move(merged);
+    } else {
+      next->pre_in.reset();
+      next->imu_in.clear();
+    }
+  }
+  window_.erase(window_.begin() + index);
+  pruneLandmarks();
+}
+
+void Estimator::slideWindow(double* marg_ms) {
+  const double t0 = nowMs();
+  // Frames beyond the recent zone become keyframes or leave.
+  for (;;) {
+    size_t promoted = 0;
+    while (promoted < window_.size() && window_[promoted]->promoted) ++promoted;
+    const size_t recent = window_.size() - promoted;
+    if (recent <= static_cast<size_t>(opt_.num_recent)) break;
+    Frame* f = window_[promoted].get();
+    if (f->keyframe) {
+      f->promoted = true;
+    } else {
+      dropFrame(promoted);
+    }
+  }
+  for (;;) {
+    size_t keyframes = 0;
+    while (keyframes < window_.size() && window_[keyframes]->promoted) ++keyframes;
+    if (keyframes <= static_cast<size_t>(opt_.num_keyframes)) break;
+    updatePropagation();
+    marginalizeOldest();
+  }
+  if (marg_ms) *marg_ms = nowMs() - t0;
+}
+
+void Estimator::fillOutput(EstimatorOutput* out) const {
+  const Frame& f = *window_.back();
+  out->stamp = f.stamp;
+  out->td = *f.td;
+  out->state = stateOf(f);
+  const PropagatedState& s = f.prop->state;
+  out->t_corrected = s.t;
+  out->p_w_b_corrected = s.p_w_b;
+  out->q_w_b_corrected = s.q_w_b;
+  out->v_w_b_corrected = s.v_w_b;
+  out->p_b_c = posePosition(extrinsic_);
+  out->R_b_c = poseRotation(extrinsic_).normalized().toRotationMatrix();
+  out->keyframe = f.keyframe;
+}
+
+bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
+  if (!initialized_) return false;
+  Frame* last = window_.back().get();
+  if (!(t.stamp > last->stamp)) return true;  // old or repeated frame: nothing to do
+  const double td = *last->td;
+  const double half_span = std::min(0.35, std::max(0.1, std::abs(td) + 0.08));
+  if (imu_.empty() || imu_.back().t < t.stamp + half_span) return false;
+
+  // Predict the new state from the last one through the IMU.
+  const NavState xl = stateOf(*last);
+  std::vector<ImuSample> readings = imu_.between(last->stamp, t.stamp);
+  auto pre = std::make_shared<Preintegration>(readings.front(), xl.ba, xl.bg, opt_.noise);
+  for (size_t i = 1; i < readings.size(); ++i) pre->push(readings[i]);
+  NavState x = xl;
+  const double dt = pre->dt();
+  const Matrix3d R = xl.q_w_b.toRotationMatrix();
+  x.p_w_b = xl.p_w_b + xl.v_w_b * dt - 0.5 * g_w_ * dt * dt + R * pre->delta().alpha;
+  x.v_w_b = xl.v_w_b - g_w_ * dt + R * pre->delta().beta;
+  x.q_w_b = (xl.q_w_b * pre->delta().gamma).normalized();
+  auto f = makeFrame(t, x, td);
+  f->pre_in = pre;
+  f->imu_in = std::move(readings);
+  if (!buildCache(f.get())) return false;
+
+  // Keyframe if it moved the image enough since the last keyframe, or tracking thinned out.
+  const Frame* last_kf = nullptr;
+  for (auto it = window_.rbegin(); it != window_.rend(); ++it)
+    if ((*it)->keyframe) {
+      last_kf = it->get();
+      break;
+    }
+  int common = 0;
+  double parallax = 0.0;
+  if (last_kf)
+    for (const auto& [id, xy] : f->obs) {
+      auto o = last_kf->obs.find(id);
+      if (o == last_kf->obs.end()) continue;
+      ++common;
+      parallax += (xy - o->second).norm() * opt_.focal;
+    }
+  f->keyframe = !last_kf || common < opt_.min_tracked_for_keyframe ||
+                parallax / std::max(common, 1) >= opt_.keyframe_parallax;
+  window_.push_back(std::move(f));
+
+  // Rebuild caches an offset has outgrown.
+  for (auto& w : window_) {
+    const double margin = 0.02;
+    const PropagationCache& c = *w->prop->cache;
+    if (w->stamp + *w->td < c.firstTime() + margin || w->stamp + *w->td > c.lastTime() - margin) buildCache(w.get());
+  }
+  updatePropagation();
+  triangulate();
+  EstimatorOutput local;
+  EstimatorOutput* o = out ? out : &local;
+  solve(o);
+  rejectOutliers();
+  const std::string why = checkFailure(x);
+  if (!why.empty()) {
+    fillOutput(o);
+    reset(why);
+    return true;
+  }
+  fillOutput(o);
+  slideWindow(&o->marginalization_ms);
+  // IMU older than the window (with room for negative offsets) is not needed again.
+  imu_.dropBefore(window_.front()->stamp - 0.4);
+  return true;
+}
+
+std::map<int, Eigen::Vector3d> Estimator::landmarks() const {
+  std::map<int, Eigen::Vector3d> out;
+  for (const auto& [id, l] : landmarks_)
+    if (l.triangulated) out[id] = Eigen::Map<const Vector3d>(l.p_w_f);
+  return out;
+}
+
+}  // namespace td_vio

@@ -1,0 +1,111 @@
+#include "td_vio/pipeline/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+
+namespace td_vio {
+
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t frames, double td,
+                                     const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c, double g_norm) {
+  return [gt = std::move(gt), frames, td, R_b_c, p_b_c, g_norm](const std::vector<TrackedFrame>& buffered,
+                                                                 const ImuBuffer&, InitialState* out,
+                                                                 std::string* why) {
+    if (buffered.size() < frames) {
+      *why = "collecting frames";
+      return false;
+    }
+    auto at = [&](double t, NavState* x) {
+      auto hi = std::lower_bound(gt.begin(), gt.end(), t, [](const GroundTruthState& g, double v) { return g.t < v; });
+      if (hi == gt.begin() || hi == gt.end()) return false;
+      const GroundTruthState& a = *(hi - 1);
+      const GroundTruthState& b = *hi;
+      const double s = (t - a.t) / (b.t - a.t);
+      x->p_w_b = a.x.p_w_b + s * (b.x.p_w_b - a.x.p_w_b);
+      x->v_w_b = a.x.v_w_b + s * (b.x.v_w_b - a.x.v_w_b);
+      x->q_w_b = a.x.q_w_b.slerp(s, b.x.q_w_b);
+      x->ba = a.x.ba + s * (b.x.ba - a.x.ba);
+      x->bg = a.x.bg + s * (b.x.bg - a.x.bg);
+      return true;
+    };
+    InitialState init;
+    init.td = td;
+    init.R_b_c = R_b_c;
+    init.p_b_c = p_b_c;
+    init.g_w = Vector3d(0, 0, g_norm);
+    for (size_t k = buffered.size() - frames; k < buffered.size(); ++k) {
+      NavState x;
+      if (!at(buffered[k].stamp, &x)) {
+        *why = "no ground truth at the frame time";
+        return false;
+      }
+      init.stamps.push_back(buffered[k].stamp);
+      init.states.push_back(x);
+    }
+    *out = init;
+    return true;
+  };
+}
+
+Pipeline::Pipeline(const std::string& config_path) {
+  tracker_ = std::make_unique<FeatureTracker>(TrackerOptions::load(config_path), loadCamera(config_path));
+  estimator_ = std::make_unique<Estimator>(EstimatorOptions::load(config_path));
+}
+
+ImuPushResult Pipeline::addImu(const ImuSample& s) { return estimator_->addImu(s); }
+
+void Pipeline::addImage(const cv::Mat& image, double stamp) {
+  const auto t0 = std::chrono::steady_clock::now();
+  TrackedFrame f = tracker_->track(image, stamp);
+  stats_.tracker_ms.push_back(
+      1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  if (f.restart) {
+    estimator_->reset("image stream jumped");
+    init_frames_.clear();
+    queue_.clear();
+  }
+  if (f.publish) addFeatures(f);
+}
+
+void Pipeline::addFeatures(const TrackedFrame& frame) {
+  ++stats_.frames_in;
+  queue_.push_back(frame);
+}
+
+std::vector<EstimatorOutput> Pipeline::poll() {
+  std::vector<EstimatorOutput> outputs;
+  while (!queue_.empty()) {
+    const TrackedFrame& f = queue_.front();
+    if (!estimator_->initialized()) {
+      // The initialiser needs IMU past the frame as well.
+      if (estimator_->imu().empty() || estimator_->imu().back().t < f.stamp + 0.3) break;
+      init_frames_.push_back(f);
+      queue_.pop_front();
+      if (init_frames_.size() > 60) init_frames_.erase(init_frames_.begin());
+      InitialState init;
+      std::string why;
+      if (init_ && init_(init_frames_, estimator_->imu(), &init, &why)) {
+        estimator_->initialize(init, init_frames_);
+        if (estimator_->initialized()) init_frames_.clear();
+      } else {
+        last_init_why_ = why;
+      }
+      continue;
+    }
+    EstimatorOutput out;
+    if (!estimator_->processFrame(f, &out)) break;  // waiting for IMU
+    queue_.pop_front();
+    if (!estimator_->initialized()) {
+      ++stats_.resets;
+      stats_.reset_reasons.push_back(estimator_->failureReason());
+      continue;
+    }
+    ++stats_.frames_estimated;
+    outputs.push_back(out);
+  }
+  return outputs;
+}
+
+}  // namespace td_vio

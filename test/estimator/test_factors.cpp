@@ -1,0 +1,233 @@
+// Every factor's analytic Jacobian blocks against central differences on the
+// tangent spaces, and the marginalisation prior against a direct solution.
+#include "td_vio/estimator/imu_factor.h"
+#include "td_vio/estimator/marginalization.h"
+#include "td_vio/estimator/parameter_blocks.h"
+#include "td_vio/estimator/reprojection_factor.h"
+#include "td_vio/estimator/time_offset_factor.h"
+#include "td_vio/math/so3.h"
+#include "../imu/trajectory_fixture.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace td_vio;
+using Eigen::MatrixXd;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+using Eigen::VectorXd;
+
+namespace {
+
+// Max |analytic - numeric| over all blocks, relative to the Jacobian's size.
+double jacobianError(const ceres::CostFunction& cost, std::vector<std::vector<double>> blocks,
+                     std::string* report) {
+  const auto& sizes = cost.parameter_block_sizes();
+  const int nr = cost.num_residuals();
+  std::vector<const double*> params;
+  for (auto& b : blocks) params.push_back(b.data());
+  std::vector<std::vector<double>> J(blocks.size());
+  std::vector<double*> jp;
+  for (size_t i = 0; i < blocks.size(); ++i) {
+    J[i].assign(nr * sizes[i], 0.0);
+    jp.push_back(J[i].data());
+  }
+  VectorXd r0(nr);
+  cost.Evaluate(params.data(), r0.data(), jp.data());
+  PoseManifold pose_manifold;
+  FrameStateManifold frame_manifold;
+  double worst = 0.0;
+  for (size_t i = 0; i < blocks.size(); ++i) {
+    const int t = tangentSize(sizes[i]);
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Ja(J[i].data(), nr, sizes[i]);
+    MatrixXd Jn(nr, t);
+    for (int k = 0; k < t; ++k) {
+      VectorXd rp(nr), rm(nr);
+      for (double sign : {1.0, -1.0}) {
+        std::vector<double> saved = blocks[i];
+        const double eps = 1e-6;
+        if (sizes[i] == kPoseSize || sizes[i] == kFrameSize) {
+          std::vector<double> delta(t, 0.0);
+          delta[k] = sign * eps;
+          (sizes[i] == kPoseSize ? static_cast<const ceres::Manifold&>(pose_manifold) : frame_manifold)
+              .Plus(saved.data(), delta.data(), blocks[i].data());
+        } else {
+          blocks[i][k] += sign * eps;
+        }
+        std::vector<const double*> p2;
+        for (auto& b : blocks) p2.push_back(b.data());
+        cost.Evaluate(p2.data(), (sign > 0 ? rp : rm).data(), nullptr);
+        blocks[i] = saved;
+      }
+      Jn.col(k) = (rp - rm) / 2e-6;
+    }
+    MatrixXd Jt(nr, t);
+    for (int c = 0; c < t; ++c) Jt.col(c) = Ja.col(ambientColumn(sizes[i], c));
+    const double err = (Jt - Jn).cwiseAbs().maxCoeff() / std::max(1.0, Jn.cwiseAbs().maxCoeff());
+    if (err > worst && report) {
+      std::ostringstream s;
+      s << "block " << i << "\nanalytic\n" << Jt << "\nnumeric\n" << Jn;
+      *report = s.str();
+    }
+    worst = std::max(worst, err);
+    if (sizes[i] == kPoseSize || sizes[i] == kFrameSize) {
+      // The q.w column carries nothing (PlusJacobian selects the others).
+      EXPECT_EQ(Ja.col(6).cwiseAbs().maxCoeff(), 0.0);
+    }
+  }
+  return worst;
+}
+
+std::vector<double> poseBlock(const Vector3d& p, const Quaterniond& q) {
+  return {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()};
+}
+
+std::vector<double> frameBlock(const Vector3d& p, const Quaterniond& q, const Vector3d& v, const Vector3d& ba,
+                               const Vector3d& bg) {
+  return {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), v.x(), v.y(), v.z(),
+          ba.x(), ba.y(), ba.z(), bg.x(), bg.y(), bg.z()};
+}
+
+}  // namespace
+
+TEST(ImuFactor, JacobiansMatchCentralDifferences) {
+  test_support::SmoothTrajectory traj(31);
+  const Vector3d ba(0.1, -0.05, 0.2), bg(0.01, 0.02, -0.015);
+  const auto samples = traj.samples(1.0, 1.1, 200.0, ba, bg);
+  auto pre = std::make_shared<Preintegration>(samples.front(), ba, bg, ImuNoise());
+  for (size_t i = 1; i < samples.size(); ++i) pre->push(samples[i]);
+  ImuFactor factor(pre, traj.g_w());
+  // Evaluate away from the truth and away from the linearisation biases.
+  const NavState xi = traj.state(1.0), xj = traj.state(1.1);
+  const Vector3d bai = ba + Vector3d(0.02, 0.01, -0.03), bgi = bg + Vector3d(0.003, -0.002, 0.001);
+  const std::vector<std::vector<double>> blocks = {
+      frameBlock(xi.p_w_b + Vector3d(0.01, 0, 0), xi.q_w_b * math::expQuat(Vector3d(0.01, 0.02, 0)),
+                 xi.v_w_b + Vector3d(0, 0, 0.05), bai, bgi),
+      frameBlock(xj.p_w_b, xj.q_w_b * math::expQuat(Vector3d(0, -0.01, 0.02)), xj.v_w_b, ba, bg)};
+  std::string report;
+  EXPECT_LT(jacobianError(factor, blocks, &report), 1e-5) << report;
+
+  // At the truth (and linearisation biases) the whitened residual is small:
+  // the 200 Hz discretisation error is a few micro-units against sigmas of
+  // ~1e-3, so each whitened component is well below 1.
+  std::vector<std::vector<double>> truth = {frameBlock(xi.p_w_b, xi.q_w_b, xi.v_w_b, ba, bg),
+                                            frameBlock(xj.p_w_b, xj.q_w_b, xj.v_w_b, ba, bg)};
+  std::vector<const double*> p;
+  for (auto& b : truth) p.push_back(b.data());
+  Eigen::Matrix<double, 15, 1> r;
+  factor.Evaluate(p.data(), r.data(), nullptr);
+  EXPECT_LT(r.cwiseAbs().maxCoeff(), 0.5) << r.transpose();
+}
+
+TEST(ReprojectionFactor, JacobiansMatchCentralDifferencesForBothSignsOfTd) {
+  test_support::SmoothTrajectory traj(32);
+  const Vector3d ba(0.05, 0.02, -0.1), bg(0.004, -0.01, 0.006);
+  const double t_k = 2.0037;
+  const auto samples = traj.samples(1.6, 2.4, 200.0, ba, bg);
+  const Quaterniond q_b_c = math::expQuat(Vector3d(-1.2, 1.2, -1.2));
+  const Vector3d p_b_c(0.02, -0.06, 0.01);
+  for (double td : {-0.087, 0.0, 0.061}) {
+    auto frame = std::make_shared<FramePropagation>();
+    frame->cache = std::make_shared<PropagationCache>(t_k, samples, ba, bg);
+    const NavState x = traj.state(t_k, ba, bg);
+    // A landmark 3 m in front of the camera at the corrected time.
+    const Quaterniond q_w_c = traj.q(t_k + td) * q_b_c;
+    const Vector3d p_w_c = traj.p(t_k + td) + traj.q(t_k + td) * p_b_c;
+    const Vector3d p_w_f = p_w_c + q_w_c * Vector3d(0.4, -0.3, 3.0);
+    std::vector<std::vector<double>> blocks = {
+        frameBlock(x.p_w_b, x.q_w_b, x.v_w_b, ba, bg),
+        {td},
+        poseBlock(p_b_c, q_b_c),
+        {p_w_f.x(), p_w_f.y(), p_w_f.z()}};
+    // The evaluation callback's job: propagate for the current values before
+    // each evaluation. Wrap the factor so each (perturbed) evaluation does it.
+    class Wrapped : public ceres::SizedCostFunction<2, 16, 1, 7, 3> {
+     public:
+      Wrapped(std::shared_ptr<FramePropagation> f, Vector3d g) : f_(f), g_(g), inner_(Eigen::Vector2d(0.1, -0.08), f, 300.0) {}
+      bool Evaluate(double const* const* p, double* r, double** J) const override {
+        f_->update(p[0], p[1], g_);
+        return inner_.Evaluate(p, r, J);
+      }
+      std::shared_ptr<FramePropagation> f_;
+      Vector3d g_;
+      ReprojectionFactor inner_;
+    } wrapped(frame, traj.g_w());
+    std::string report;
+    EXPECT_LT(jacobianError(wrapped, blocks, &report), 1e-5) << "td " << td << "\n" << report;
+    // At the true pose the residual vanishes for the true observation.
+    frame->update(blocks[0].data(), blocks[1].data(), traj.g_w());
+    ReprojectionFactor exact(Eigen::Vector2d(0.4 / 3.0, -0.1), frame, 300.0);
+    std::vector<const double*> p;
+    for (auto& b : blocks) p.push_back(b.data());
+    Eigen::Vector2d r;
+    exact.Evaluate(p.data(), r.data(), nullptr);
+    // 300 * (propagation error ~2e-5 m / 3 m): well below 0.01.
+    EXPECT_LT(r.norm(), 0.01) << "td " << td;
+  }
+}
+
+TEST(TimeOffsetFactor, JacobiansAndWeight) {
+  TimeOffsetFactor f(0.05, 0.005);
+  std::string report;
+  EXPECT_LT(jacobianError(f, {{0.031}, {0.034}}, &report), 1e-9) << report;
+  double a = 0.031, b = 0.034, r;
+  const double* p[2] = {&a, &b};
+  f.Evaluate(p, &r, nullptr);
+  EXPECT_NEAR(r, 0.003 / (0.005 * std::sqrt(0.05)), 1e-12);
+}
+
+// Linear Gaussian chain x0 - x1 - x2 (scalars) with priors: marginalising x0
+// must leave exactly the information the full problem has on (x1, x2).
+TEST(Marginalization, SchurComplementMatchesTheFullProblem) {
+  struct Diff : ceres::SizedCostFunction<1, 1, 1> {
+    Diff(double m, double w) : m_(m), w_(w) {}
+    bool Evaluate(double const* const* p, double* r, double** J) const override {
+      r[0] = w_ * (p[1][0] - p[0][0] - m_);
+      if (J) {
+        if (J[0]) J[0][0] = -w_;
+        if (J[1]) J[1][0] = w_;
+      }
+      return true;
+    }
+    double m_, w_;
+  };
+  double x0 = 0.3, x1 = 1.2, x2 = 2.9;
+  Marginalization m;
+  m.addFactor(std::make_unique<ScalarPriorFactor>(0.0, 0.1), nullptr, {&x0}, {&x0});
+  m.addFactor(std::make_unique<Diff>(1.0, 2.0), nullptr, {&x0, &x1}, {&x0});
+  m.addFactor(std::make_unique<Diff>(2.0, 3.0), nullptr, {&x1, &x2}, {});
+  ASSERT_TRUE(m.marginalize());
+  ASSERT_EQ(m.keptBlocks().size(), 2u);
+  // Information of the full problem on (x1, x2) after eliminating x0:
+  // H = J^T J with rows [10 0 0], [-2 2 0], [0 -3 3].
+  Eigen::Matrix3d H;
+  H << 100 + 4, -4, 0, -4, 4 + 9, -9, 0, -9, 9;
+  Eigen::Vector3d g;  // J^T r at the current values
+  const double r1 = 10 * x0, r2 = 2 * (x1 - x0 - 1.0), r3 = 3 * (x2 - x1 - 2.0);
+  g << 10 * r1 - 2 * r2, 2 * r2 - 3 * r3, 3 * r3;
+  const Eigen::Matrix2d A = H.bottomRightCorner<2, 2>() - H.block<2, 1>(1, 0) * H.block<1, 2>(0, 1) / H(0, 0);
+  const Eigen::Vector2d b = g.tail<2>() - H.block<2, 1>(1, 0) * g(0) / H(0, 0);
+  const Eigen::MatrixXd J = m.jacobian();
+  EXPECT_LT((J.transpose() * J - A).norm(), 1e-9);
+  EXPECT_LT((J.transpose() * m.residual() - b).norm(), 1e-9);
+
+  // The prior factor: its Jacobian blocks and its residual moving linearly.
+  auto shared = std::make_shared<Marginalization>(m);
+  MarginalizationFactor prior(shared);
+  std::string report;
+  EXPECT_LT(jacobianError(prior, {{1.5}, {2.2}}, &report), 1e-9) << report;
+}
+
+TEST(PoseManifold, PlusMinusRoundTrip) {
+  PoseManifold m;
+  const std::vector<double> x = poseBlock(Vector3d(1, 2, 3), math::expQuat(Vector3d(0.3, -0.2, 0.9)));
+  const double delta[6] = {0.1, -0.2, 0.05, 0.02, -0.03, 0.04};
+  double y[7], back[6];
+  m.Plus(x.data(), delta, y);
+  m.Minus(y, x.data(), back);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(back[i], delta[i], 1e-12);
+  // Right perturbation: q_y = q_x * Exp(dtheta).
+  const Quaterniond qx(x[6], x[3], x[4], x[5]), qy(y[6], y[3], y[4], y[5]);
+  EXPECT_LT(math::logQuat((qx * math::expQuat(Vector3d(0.02, -0.03, 0.04))).conjugate() * qy).norm(), 1e-12);
+}

@@ -1,0 +1,132 @@
+// The pipeline (tracker + estimator) on simulated flights from images,
+// against ground truth: ATE after SE(3) alignment and the time offset.
+#include "td_vio/pipeline/pipeline.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <Eigen/Geometry>
+
+#include <fstream>
+
+using namespace td_vio;
+using Eigen::Vector3d;
+
+namespace {
+
+struct RunResult {
+  double ate = NAN;
+  double td_rms_after_10s = NAN;
+  int estimated = 0, resets = 0;
+  double solve_p50 = NAN;
+};
+
+RunResult run(const std::string& name, bool estimate_td) {
+  const std::string dir = std::string(TD_VIO_SIM_DATA) + "/" + name;
+  const std::string yaml = dir + "/vins_config.yaml";
+  if (!std::ifstream(yaml)) {
+    ADD_FAILURE() << "simulated data missing: " << dir;
+    return {};
+  }
+  Pipeline pipeline(yaml);
+  EstimatorOptions o = pipeline.estimator().options();
+  EXPECT_TRUE(o.estimate_td);
+  const auto gt = readEurocGroundTruthCsv(dir + "/mav0/state_groundtruth_estimate0/data.csv");
+  // Ground-truth start after take-off, with the configured td (0): the
+  // estimator has to find the offset itself.
+  pipeline.setInitializer(groundTruthInitializer(gt, 11, 0.0, o.R_b_c, o.p_b_c, o.g_norm));
+  if (!estimate_td) {
+    EstimatorOptions off = o;
+    off.estimate_td = false;
+    pipeline.setEstimatorOptions(off);
+  }
+  const auto imu = readEurocImuCsv(dir + "/mav0/imu0/data.csv");
+  const auto images = readEurocImageCsv(dir + "/mav0/cam0/data.csv");
+  std::map<long long, double> true_td;
+  {
+    std::ifstream in(dir + "/td.csv");
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      long long frame, stamp, first, mid;
+      double td;
+      char c;
+      std::istringstream(line) >> frame >> c >> stamp >> c >> first >> c >> mid >> c >> td;
+      true_td[stamp] = td;
+    }
+  }
+  size_t next_imu = 0;
+  std::vector<EstimatorOutput> outs;
+  const double t_start = images.front().stamp_ns * 1e-9;
+  for (const ImageEntry& e : images) {
+    const double t = e.stamp_ns * 1e-9;
+    while (next_imu < imu.size() && imu[next_imu].t < t + 0.4) pipeline.addImu(imu[next_imu++]);
+    // Ground-truth initialisation needs motion: start 6 s in (after take-off).
+    if (t < t_start + 6.0 && !pipeline.estimator().initialized()) continue;
+    pipeline.addImage(cv::imread(e.path, cv::IMREAD_GRAYSCALE), t);
+    for (const auto& o2 : pipeline.poll()) outs.push_back(o2);
+  }
+  while (next_imu < imu.size()) pipeline.addImu(imu[next_imu++]);
+  for (const auto& o2 : pipeline.poll()) outs.push_back(o2);
+
+  RunResult r;
+  r.estimated = static_cast<int>(outs.size());
+  r.resets = pipeline.stats().resets;
+  // ATE: estimated body position at the corrected times against ground truth there.
+  auto gtAt = [&](double t) {
+    auto hi = std::lower_bound(gt.begin(), gt.end(), t, [](const GroundTruthState& g, double v) { return g.t < v; });
+    const auto& a = *(hi - 1);
+    const auto& b = *hi;
+    const double s = (t - a.t) / (b.t - a.t);
+    return Vector3d(a.x.p_w_b + s * (b.x.p_w_b - a.x.p_w_b));
+  };
+  Eigen::Matrix3Xd est(3, outs.size()), ref(3, outs.size());
+  std::vector<double> solve;
+  double td_sq = 0;
+  int td_n = 0;
+  for (size_t i = 0; i < outs.size(); ++i) {
+    est.col(i) = outs[i].p_w_b_corrected;
+    ref.col(i) = gtAt(outs[i].t_corrected);
+    solve.push_back(outs[i].solve_ms);
+    const long long ns = std::llround(outs[i].stamp * 1e9 / 1e6) * 1000000LL;
+    auto it = true_td.lower_bound(ns - 1000000);
+    if (outs[i].stamp - outs.front().stamp > 10.0 && it != true_td.end()) {
+      td_sq += std::pow(outs[i].td - it->second, 2);
+      ++td_n;
+    }
+  }
+  if (outs.size() > 10) {
+    const Eigen::Matrix4d T = Eigen::umeyama(est, ref, false);
+    const Eigen::Matrix3Xd aligned = (T.topLeftCorner<3, 3>() * est).colwise() + T.topRightCorner<3, 1>();
+    r.ate = std::sqrt((aligned - ref).colwise().squaredNorm().mean());
+    std::sort(solve.begin(), solve.end());
+    r.solve_p50 = solve[solve.size() / 2];
+  }
+  if (td_n) r.td_rms_after_10s = std::sqrt(td_sq / td_n);
+  double it = 0, ev = 0, lin = 0, lm = 0;
+  for (const auto& o2 : outs) it += o2.iterations, ev += o2.evaluation_ms, lin += o2.linear_solver_ms, lm += o2.landmarks;
+  if (!outs.empty())
+    std::printf("  mean per solve: %.1f iterations, evaluation %.1f ms, linear solver %.1f ms, %.0f landmarks\n",
+                it / outs.size(), ev / outs.size(), lin / outs.size(), lm / outs.size());
+  std::printf("%s (estimate_td %d): %d frames estimated, %d resets, ATE %.3f m, td RMS error after 10 s %.1f ms, "
+              "solve p50 %.1f ms, final td %.1f ms\n",
+              name.c_str(), estimate_td, r.estimated, r.resets, r.ate, 1e3 * r.td_rms_after_10s, r.solve_p50,
+              outs.empty() ? NAN : 1e3 * outs.back().td);
+  return r;
+}
+
+}  // namespace
+
+TEST(Pipeline, SimulatedFlightWithoutOffset) {
+  const RunResult r = run("ci_v1_01_gs_td0", true);
+  EXPECT_GT(r.estimated, 100);
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_LT(r.ate, 0.10);
+}
+
+TEST(Pipeline, SimulatedFlightWith60msOffset) {
+  const RunResult r = run("ci_v1_01_gs_tdp060", true);
+  EXPECT_GT(r.estimated, 100);
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_LT(r.ate, 0.10);
+  EXPECT_LT(r.td_rms_after_10s, 0.005);
+}
