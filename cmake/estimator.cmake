@@ -30,3 +30,8 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_pipeline PRIVATE TD_VIO_SIM_DATA="${TD_VIO_SIM_DATA}")
   add_dependencies(test_pipeline td_vio_sim_ci_v1_01_gs_td0 td_vio_sim_ci_v1_01_gs_tdp060)
 endif()
+
+# The offline runner (reads bags: ROS layer).
+add_executable(td_vio_run src/tools/td_vio_run.cpp)
+target_link_libraries(td_vio_run td_vio_pipeline td_vio_ros)
+install(TARGETS td_vio_run RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

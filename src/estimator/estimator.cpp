@@ -393,17 +393,11 @@ void Estimator::marginalizeOldest() {
       m->addFactor(std::make_unique<TimeOffsetFactor>(f1->stamp - f0->stamp, opt_.sigma_o), nullptr,
                    {f0->td, f1->td}, {f0->td});
   }
-  // Landmarks seen in the oldest frame go with all their observations (as in
-  // VINS-Mono); they continue afterwards as new blocks at the same position.
-  std::map<int, int> count;
-  for (const auto& f : window_)
-    for (const auto& [id, xy] : f->obs) ++count[id];
-  std::set<int> ids;
-  for (const auto& [id, xy] : f0->obs) {
-    auto it = landmarks_.find(id);
-    if (it != landmarks_.end() && it->second.triangulated && count[id] >= 2) ids.insert(id);
-  }
-  addVisualFactors(m.get(), ids, f0);
+  // The oldest frame's own observations are dropped, not marginalised. With
+  // world-point landmarks, marginalising a landmark with all its observations
+  // and then using the same observations again would count each of them
+  // twice (VINS-Mono's inverse depths re-anchor instead); the landmarks stay
+  // in the window with their other observations.
   if (m->marginalize()) {
     prior_ = m;
   } else {

@@ -1,5 +1,6 @@
 #include "td_vio/io/euroc_csv.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -123,6 +124,56 @@ std::vector<GroundTruthState> readEurocGroundTruthCsv(const std::string& path) {
     out.push_back(g);
   });
   return out;
+}
+
+std::vector<GroundTruthState> readTumTrajectory(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError(path + ": cannot open");
+  std::vector<GroundTruthState> out;
+  std::string line;
+  size_t line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    double v[8];
+    for (double& x : v)
+      if (!(ss >> x)) throw DataError(path + ":" + std::to_string(line_no) + ": expected 't x y z qx qy qz qw'");
+    for (double x : v)
+      if (!std::isfinite(x)) throw DataError(path + ":" + std::to_string(line_no) + ": value is NaN or inf");
+    GroundTruthState g;
+    g.t = v[0];
+    g.x.p_w_b = Eigen::Vector3d(v[1], v[2], v[3]);
+    g.x.q_w_b = Eigen::Quaterniond(v[7], v[4], v[5], v[6]).normalized();
+    if (!out.empty() && g.t <= out.back().t)
+      throw DataError(path + ":" + std::to_string(line_no) + ": time is not after the previous one");
+    out.push_back(g);
+  }
+  if (out.size() < 2) throw DataError(path + ": fewer than 2 poses");
+  for (size_t i = 0; i < out.size(); ++i) {
+    const size_t a = i == 0 ? 0 : i - 1, b = std::min(out.size() - 1, i + 1);
+    out[i].x.v_w_b = (out[b].x.p_w_b - out[a].x.p_w_b) / (out[b].t - out[a].t);
+  }
+  return out;
+}
+
+bool interpolateGroundTruth(const std::vector<GroundTruthState>& gt, double t, NavState* x) {
+  auto hi = std::lower_bound(gt.begin(), gt.end(), t, [](const GroundTruthState& g, double v) { return g.t < v; });
+  if (hi == gt.end()) return false;
+  if (hi->t == t) {
+    *x = hi->x;
+    return true;
+  }
+  if (hi == gt.begin()) return false;
+  const GroundTruthState& a = *(hi - 1);
+  const GroundTruthState& b = *hi;
+  const double s = (t - a.t) / (b.t - a.t);
+  x->p_w_b = a.x.p_w_b + s * (b.x.p_w_b - a.x.p_w_b);
+  x->v_w_b = a.x.v_w_b + s * (b.x.v_w_b - a.x.v_w_b);
+  x->q_w_b = a.x.q_w_b.slerp(s, b.x.q_w_b);
+  x->ba = a.x.ba + s * (b.x.ba - a.x.ba);
+  x->bg = a.x.bg + s * (b.x.bg - a.x.bg);
+  return true;
 }
 
 }  // namespace td_vio

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+
+#include <Eigen/Geometry>
 
 namespace td_vio {
 
@@ -17,19 +20,7 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
       *why = "collecting frames";
       return false;
     }
-    auto at = [&](double t, NavState* x) {
-      auto hi = std::lower_bound(gt.begin(), gt.end(), t, [](const GroundTruthState& g, double v) { return g.t < v; });
-      if (hi == gt.begin() || hi == gt.end()) return false;
-      const GroundTruthState& a = *(hi - 1);
-      const GroundTruthState& b = *hi;
-      const double s = (t - a.t) / (b.t - a.t);
-      x->p_w_b = a.x.p_w_b + s * (b.x.p_w_b - a.x.p_w_b);
-      x->v_w_b = a.x.v_w_b + s * (b.x.v_w_b - a.x.v_w_b);
-      x->q_w_b = a.x.q_w_b.slerp(s, b.x.q_w_b);
-      x->ba = a.x.ba + s * (b.x.ba - a.x.ba);
-      x->bg = a.x.bg + s * (b.x.bg - a.x.bg);
-      return true;
-    };
+    auto at = [&](double t, NavState* x) { return interpolateGroundTruth(gt, t, x); };
     InitialState init;
     init.td = td;
     init.R_b_c = R_b_c;
@@ -106,6 +97,26 @@ std::vector<EstimatorOutput> Pipeline::poll() {
     outputs.push_back(out);
   }
   return outputs;
+}
+
+AteResult absoluteTrajectoryError(const std::vector<EstimatorOutput>& outputs,
+                                  const std::vector<GroundTruthState>& gt) {
+  AteResult r;
+  std::vector<Vector3d> est, ref;
+  for (const EstimatorOutput& o : outputs) {
+    NavState x;
+    if (!interpolateGroundTruth(gt, o.t_corrected, &x)) continue;
+    est.push_back(o.p_w_b_corrected);
+    ref.push_back(x.p_w_b);
+  }
+  r.matched = static_cast<int>(est.size());
+  if (est.size() < 3) return r;
+  Eigen::Matrix3Xd E(3, est.size()), R(3, ref.size());
+  for (size_t i = 0; i < est.size(); ++i) E.col(i) = est[i], R.col(i) = ref[i];
+  const Eigen::Matrix4d T = Eigen::umeyama(E, R, false);
+  const Eigen::Matrix3Xd aligned = (T.topLeftCorner<3, 3>() * E).colwise() + T.topRightCorner<3, 1>();
+  r.rmse = std::sqrt((aligned - R).colwise().squaredNorm().mean());
+  return r;
 }
 
 }  // namespace td_vio

@@ -37,4 +37,11 @@ std::vector<ImuSample> readEurocImuCsv(const std::string& path);
 // bw_x, bw_y, bw_z, ba_x, ba_y, ba_z
 std::vector<GroundTruthState> readEurocGroundTruthCsv(const std::string& path);
 
+// TUM trajectory (t x y z qx qy qz qw). Velocity by central differences of
+// the positions; biases zero (TUM carries none).
+std::vector<GroundTruthState> readTumTrajectory(const std::string& path);
+
+// Ground-truth state at t by interpolation (linear, slerp); false outside.
+bool interpolateGroundTruth(const std::vector<GroundTruthState>& gt, double t, NavState* x);
+
 }  // namespace td_vio

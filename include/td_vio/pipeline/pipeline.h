@@ -6,6 +6,7 @@
 #include "td_vio/frontend/feature_tracker.h"
 #include "td_vio/io/euroc_csv.h"
 
+#include <cmath>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -25,6 +26,14 @@ using InitializerFn = std::function<bool(const std::vector<TrackedFrame>& frames
 InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t frames, double td,
                                      const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c,
                                      double g_norm);
+
+// Root-mean-square position error after SE(3) (Umeyama, no scale) alignment
+// of the poses at the corrected times with ground truth at those times.
+struct AteResult {
+  double rmse = NAN;
+  int matched = 0;
+};
+AteResult absoluteTrajectoryError(const std::vector<EstimatorOutput>& outputs, const std::vector<GroundTruthState>& gt);
 
 struct PipelineStats {
   int frames_in = 0;

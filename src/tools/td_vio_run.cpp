@@ -1,0 +1,240 @@
+// td_vio_run: the offline runner. Reads a bag with the rosbag API and runs the
+// tracker, initialiser and estimator in time order, as fast as possible and
+// deterministically (solver iteration limit only, one thread), no ROS master.
+//
+//   td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir>
+//              [--gt <tum | EuRoC state_groundtruth csv>] [--init ground-truth]
+//              [--features] [--td-mode per-frame|single|off] [--realtime]
+//
+// Inputs: imu_topic and image_topic from the YAML, or (with --features, or
+// when the bag has no images) an external front end's VINS-Mono PointCloud on
+// /feature_tracker/feature. Outputs in --out: vins_result_no_loop.csv
+// (VINS-Mono format), trajectory.tum (body poses at the corrected times, for
+// evo), td_bias.csv, timing.csv.
+
+#include "td_vio/config/yaml_reader.h"
+#include "td_vio/pipeline/pipeline.h"
+#include "td_vio/ros/feature_conversions.h"
+#include "td_vio/ros/image_conversions.h"
+#include "td_vio/ros/imu_conversions.h"
+
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/Imu.h>
+#include <sensor_msgs/PointCloud.h>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <sys/stat.h>
+
+using namespace td_vio;
+
+namespace {
+
+int usage(const std::string& why) {
+  std::fprintf(stderr,
+               "td_vio_run: %s\n"
+               "usage: td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir> [--gt <tum|csv>]\n"
+               "                  [--init ground-truth] [--features] [--td-mode per-frame|single|off] [--realtime]\n",
+               why.c_str());
+  return 2;
+}
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::map<std::string, std::string> args;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--features" || a == "--realtime") {
+      args[a.substr(2)] = "1";
+    } else if (a.rfind("--", 0) == 0 && i + 1 < argc) {
+      args[a.substr(2)] = argv[++i];
+    } else {
+      return usage("unexpected argument '" + a + "'");
+    }
+  }
+  for (const char* key : {"config", "bag", "out"})
+    if (!args.count(key)) return usage(std::string("missing --") + key);
+
+  try {
+    const std::string config = args["config"];
+    const YamlReader yaml(config);
+    const std::string imu_topic = yaml.text("imu_topic");
+    const std::string image_topic = yaml.text("image_topic");
+    EstimatorOptions eo = EstimatorOptions::load(config);
+    if (!args.count("realtime")) {
+      // Deterministic: the same result on any machine load.
+      eo.max_solver_time = 1e6;
+      eo.num_threads = 1;
+    }
+    const std::string td_mode = args.count("td-mode") ? args["td-mode"] : "per-frame";
+    if (td_mode == "single") eo.single_td = true;
+    else if (td_mode == "off") eo.estimate_td = false;
+    else if (td_mode != "per-frame") return usage("--td-mode must be per-frame, single or off");
+
+    std::vector<GroundTruthState> gt;
+    if (args.count("gt"))
+      gt = endsWith(args["gt"], ".csv") ? readEurocGroundTruthCsv(args["gt"]) : readTumTrajectory(args["gt"]);
+    const std::string init = args.count("init") ? args["init"] : "ground-truth";
+    if (init != "ground-truth") return usage("--init: only 'ground-truth' is available in this build");
+    if (gt.empty()) return usage("--init ground-truth needs --gt");
+
+    rosbag::Bag bag;
+    bag.open(args["bag"], rosbag::bagmode::Read);
+    {
+      // Ground truth in a frame that is not gravity-aligned (e.g. a calibration
+      // target's) is rotated so that z is up: gravity is the mean of R_w_b * acc
+      // over the sequence, where the true accelerations average out.
+      Eigen::Vector3d g_sum = Eigen::Vector3d::Zero();
+      int n = 0;
+      for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery(imu_topic))) {
+        sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
+        if (!imu) continue;
+        const ImuSample s = ros_adapter::fromRos(*imu);
+        NavState x;
+        if (!interpolateGroundTruth(gt, s.t, &x)) continue;
+        g_sum += x.q_w_b * s.acc;
+        ++n;
+      }
+      if (n > 100) {
+        const Eigen::Vector3d up = g_sum.normalized();
+        const Eigen::Quaterniond q_align = Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ());
+        const double angle = std::acos(std::min(1.0, up.z())) * 180.0 / M_PI;
+        if (angle > 1.0) {
+          std::printf("td_vio_run: ground truth frame is %.1f deg from gravity-aligned; rotating it (z up)\n", angle);
+          for (GroundTruthState& g : gt) {
+            g.x.p_w_b = q_align * g.x.p_w_b;
+            g.x.v_w_b = q_align * g.x.v_w_b;
+            g.x.q_w_b = (q_align * g.x.q_w_b).normalized();
+          }
+        }
+      }
+    }
+
+    Pipeline pipeline(config);
+    pipeline.setEstimatorOptions(eo);
+    // The configured td plus half the rolling-shutter readout: the middle row.
+    const double td0 = eo.td + (eo.rolling_shutter ? 0.5 * eo.rolling_shutter_tr : 0.0);
+    pipeline.setInitializer(groundTruthInitializer(gt, eo.num_keyframes + eo.num_recent, td0, eo.R_b_c, eo.p_b_c, eo.g_norm));
+
+    const std::string feature_topic = "/feature_tracker/feature";
+    bool use_features = args.count("features") > 0;
+    {
+      rosbag::View images(bag, rosbag::TopicQuery(image_topic));
+      if (images.size() == 0) use_features = true;
+    }
+    const std::string frame_topic = use_features ? feature_topic : image_topic;
+    rosbag::View view(bag, rosbag::TopicQuery(std::vector<std::string>{imu_topic, frame_topic}));
+    size_t n_imu = 0, n_frames = 0;
+    {
+      rosbag::View iv(bag, rosbag::TopicQuery(imu_topic)), fv(bag, rosbag::TopicQuery(frame_topic));
+      n_imu = iv.size();
+      n_frames = fv.size();
+    }
+    if (n_imu == 0) throw std::runtime_error(args["bag"] + ": no messages on imu_topic '" + imu_topic + "'");
+    if (n_frames == 0) throw std::runtime_error(args["bag"] + ": no messages on '" + frame_topic + "'");
+
+    ::mkdir(args["out"].c_str(), 0755);
+    const std::string out = args["out"];
+    std::ofstream vins(out + "/vins_result_no_loop.csv"), tum(out + "/trajectory.tum"), tdb(out + "/td_bias.csv"),
+        timing(out + "/timing.csv");
+    if (!vins || !tum || !tdb || !timing) throw std::runtime_error("cannot write to " + out);
+    tum << "# timestamp(s) tx ty tz qx qy qz qw  (td_vio: body pose at the corrected image time t_k + td_k)\n";
+    tdb << "#stamp_s,t_corrected_s,td_s,bax,bay,baz,bgx,bgy,bgz,keyframe\n";
+    timing << "#stamp_s,solve_ms,marginalization_ms,iterations,landmarks\n";
+
+    std::vector<EstimatorOutput> all;
+    auto write = [&](const std::vector<EstimatorOutput>& outs) {
+      for (const EstimatorOutput& o : outs) {
+        const Eigen::Quaterniond& q = o.q_w_b_corrected;
+        const Eigen::Vector3d& p = o.p_w_b_corrected;
+        const Eigen::Vector3d& v = o.v_w_b_corrected;
+        // VINS-Mono's layout; td_vio stamps the row with the corrected time, where the pose is.
+        vins << std::fixed << std::setprecision(0) << o.t_corrected * 1e9 << "," << std::setprecision(5) << p.x()
+             << "," << p.y() << "," << p.z() << "," << q.w() << "," << q.x() << "," << q.y() << "," << q.z() << ","
+             << v.x() << "," << v.y() << "," << v.z() << "," << "\n";
+        tum << std::fixed << std::setprecision(9) << o.t_corrected << " " << p.x() << " " << p.y() << " " << p.z()
+            << " " << q.x() << " " << q.y() << " " << q.z() << " " << q.w() << "\n";
+        tdb << std::fixed << std::setprecision(9) << o.stamp << "," << o.t_corrected << "," << o.td << ","
+            << o.state.ba.x() << "," << o.state.ba.y() << "," << o.state.ba.z() << "," << o.state.bg.x() << ","
+            << o.state.bg.y() << "," << o.state.bg.z() << "," << o.keyframe << "\n";
+        timing << std::fixed << std::setprecision(9) << o.stamp << "," << std::setprecision(3) << o.solve_ms << ","
+               << o.marginalization_ms << "," << o.iterations << "," << o.landmarks << "\n";
+        all.push_back(o);
+      }
+    };
+
+    const auto wall0 = std::chrono::steady_clock::now();
+    size_t done = 0, bad_images = 0, bad_features = 0, bad_imu = 0;
+    double first_t = NAN, last_t = NAN;
+    for (const rosbag::MessageInstance& m : view) {
+      if (m.getTopic() == imu_topic) {
+        sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
+        if (!imu) throw std::runtime_error("'" + imu_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Imu");
+        if (!accepted(pipeline.addImu(ros_adapter::fromRos(*imu)))) ++bad_imu;
+        continue;
+      }
+      ++done;
+      if (use_features) {
+        sensor_msgs::PointCloud::ConstPtr cloud = m.instantiate<sensor_msgs::PointCloud>();
+        if (!cloud) throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/PointCloud");
+        try {
+          pipeline.addFeatures(ros_adapter::fromPointCloud(*cloud));
+        } catch (const std::invalid_argument& e) {
+          if (++bad_features <= 5) std::fprintf(stderr, "\ntd_vio_run: features dropped: %s\n", e.what());
+        }
+        last_t = cloud->header.stamp.toSec();
+      } else {
+        sensor_msgs::Image::ConstPtr img = m.instantiate<sensor_msgs::Image>();
+        if (!img) throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Image");
+        try {
+          pipeline.addImage(ros_adapter::monoImage(img), img->header.stamp.toSec());
+        } catch (const ImageError& e) {
+          if (++bad_images <= 5) std::fprintf(stderr, "\ntd_vio_run: image dropped: %s\n", e.what());
+        }
+        last_t = img->header.stamp.toSec();
+      }
+      if (std::isnan(first_t)) first_t = last_t;
+      write(pipeline.poll());
+      if (done % 20 == 0 || done == n_frames) {
+        const int width = 40, filled = static_cast<int>(width * done / n_frames);
+        std::fprintf(stderr, "\r[%s%s] %3zu%%  frame %zu/%zu", std::string(filled, '#').c_str(),
+                     std::string(width - filled, '.').c_str(), 100 * done / n_frames, done, n_frames);
+      }
+    }
+    write(pipeline.poll());
+    std::fprintf(stderr, "\n");
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+    std::vector<double> solve;
+    for (const auto& o : all) solve.push_back(o.solve_ms);
+    std::sort(solve.begin(), solve.end());
+    const auto& st = pipeline.stats();
+    std::printf("td_vio_run: %zu frames in, %d estimated, %d resets", done, st.frames_estimated, st.resets);
+    for (const auto& why : st.reset_reasons) std::printf(" [%s]", why.c_str());
+    std::printf("\n  data %.1f s processed in %.1f s (%.1fx real time); solve p50 %.1f ms, p95 %.1f ms\n",
+                last_t - first_t, wall, (last_t - first_t) / wall, solve.empty() ? NAN : solve[solve.size() / 2],
+                solve.empty() ? NAN : solve[std::min(solve.size() - 1, solve.size() * 95 / 100)]);
+    if (!all.empty()) std::printf("  final td %.1f ms\n", 1e3 * all.back().td);
+    if (bad_images || bad_features || bad_imu)
+      std::printf("  dropped input: %zu images, %zu feature messages, %zu IMU readings\n", bad_images, bad_features, bad_imu);
+    if (!gt.empty()) {
+      const AteResult ate = absoluteTrajectoryError(all, gt);
+      std::printf("  ATE (SE(3)-aligned, %d poses): %.3f m\n", ate.matched, ate.rmse);
+    }
+    std::printf("  outputs in %s: vins_result_no_loop.csv trajectory.tum td_bias.csv timing.csv\n", out.c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "td_vio_run: error: %s\n", e.what());
+    return 1;
+  }
+}
