@@ -75,9 +75,9 @@ struct Estimator::Frame {
   double stamp = 0.0;
   bool keyframe = false;  // decided on arrival (parallax, tracked count)
   bool promoted = false;  // left the recent zone as a keyframe
-  double x[kFrameSize];  // p, q, v, ba, bg
-  double td_own = 0.0;
-  double* td = &td_own;
+  double x[kFrameSize];  // p, q, v, td
+  double b[kBiasSize];   // ba, bg
+  double td() const { return x[kFrameTd]; }
   std::shared_ptr<Preintegration> pre_in;  // from the previous window frame to this one
   std::vector<ImuSample> imu_in;           // its readings, kept for merging
   std::shared_ptr<FramePropagation> prop = std::make_shared<FramePropagation>();
@@ -99,7 +99,8 @@ class Estimator::PropagationUpdater : public ceres::EvaluationCallback {
 
 Estimator::Estimator(const EstimatorOptions& options)
     : opt_(options), imu_(0.1), g_w_(0.0, 0.0, options.g_norm), loss_(new ceres::CauchyLoss(1.0)),
-      pose_manifold_(new PoseManifold), frame_manifold_(new FrameStateManifold) {
+      pose_manifold_(new PoseManifold), frame_manifold_(new FrameStateManifold(true)),
+      frame_manifold_fixed_td_(new FrameStateManifold(false)) {
   reset("");
 }
 
@@ -122,13 +123,19 @@ void Estimator::setWindowSizes(int num_keyframes, int num_recent) {
   opt_.num_recent = std::max(1, num_recent);
 }
 
+double Estimator::sigmaO() const {
+  // "Single td" ties the window's offsets together: one value, as one shared
+  // variable would be, without breaking the per-frame block layout.
+  return opt_.single_td ? 1e-7 : opt_.sigma_o;
+}
+
 NavState Estimator::stateOf(const Frame& f) const {
   NavState x;
   x.p_w_b = posePosition(f.x);
   x.q_w_b = poseRotation(f.x).normalized();
   x.v_w_b = Vector3d(f.x + kFrameV);
-  x.ba = Vector3d(f.x + kFrameBa);
-  x.bg = Vector3d(f.x + kFrameBg);
+  x.ba = Vector3d(f.b + kBiasA);
+  x.bg = Vector3d(f.b + kBiasG);
   return x;
 }
 
@@ -138,20 +145,16 @@ std::unique_ptr<Estimator::Frame> Estimator::makeFrame(const TrackedFrame& t, co
   Eigen::Map<Vector3d>{f->x + kFrameP} = x.p_w_b;
   Eigen::Map<Quaterniond>{f->x + kFrameQ} = x.q_w_b.normalized();
   Eigen::Map<Vector3d>{f->x + kFrameV} = x.v_w_b;
-  Eigen::Map<Vector3d>{f->x + kFrameBa} = x.ba;
-  Eigen::Map<Vector3d>{f->x + kFrameBg} = x.bg;
-  if (opt_.single_td) {
-    f->td = &shared_td_;
-  } else {
-    f->td_own = td;
-  }
+  Eigen::Map<Vector3d>{f->b + kBiasA} = x.ba;
+  Eigen::Map<Vector3d>{f->b + kBiasG} = x.bg;
+  f->x[kFrameTd] = td;
   for (size_t i = 0; i < t.size(); ++i) f->obs[t.ids[i]] = t.xy[i];
   return f;
 }
 
 bool Estimator::buildCache(Frame* f) {
   // Readings around t_k wide enough for the offset and its changes in a solve.
-  const double half_span = std::min(0.35, std::max(0.1, std::abs(*f->td) + 0.08));
+  const double half_span = std::min(0.35, std::max(0.1, std::abs(f->td()) + 0.08));
   if (imu_.empty() || imu_.front().t > f->stamp - half_span || imu_.back().t < f->stamp + half_span) return false;
   const NavState x = stateOf(*f);
   f->prop->cache = std::make_shared<PropagationCache>(f->stamp, imu_.around(f->stamp, half_span), x.ba, x.bg);
@@ -159,7 +162,7 @@ bool Estimator::buildCache(Frame* f) {
 }
 
 void Estimator::updatePropagation() {
-  for (auto& f : window_) f->prop->update(f->x, f->td, g_w_);
+  for (auto& f : window_) f->prop->update(f->x, f->b, g_w_);
 }
 
 void Estimator::initialize(const InitialState& init, const std::vector<TrackedFrame>& frames) {
@@ -168,7 +171,6 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
   for (const TrackedFrame& t : frames) by_stamp[t.stamp] = &t;
   const size_t n = init.states.size();
   const size_t keep = std::min(n, static_cast<size_t>(opt_.num_keyframes + opt_.num_recent));
-  shared_td_ = init.td;
   for (size_t k = n - keep; k < n; ++k) {
     auto it = by_stamp.find(init.stamps[k]);
     if (it == by_stamp.end()) continue;
@@ -253,8 +255,7 @@ void Estimator::triangulate() {
 void Estimator::addVisualFactors(Marginalization* m, const std::set<int>& ids, Frame* dropped) {
   const double w = opt_.focal / 1.5;
   std::set<double*> drop_frame;
-  if (dropped) drop_frame = {dropped->x, dropped->td};
-  if (opt_.single_td) drop_frame.erase(&shared_td_);
+  if (dropped) drop_frame = {dropped->x, dropped->b};
   for (const auto& f : window_)
     for (const auto& [id, xy] : f->obs) {
       if (!ids.count(id)) continue;
@@ -262,7 +263,7 @@ void Estimator::addVisualFactors(Marginalization* m, const std::set<int>& ids, F
       std::set<double*> drop = drop_frame;
       drop.insert(l.p_w_f);
       m->addFactor(std::make_unique<ReprojectionFactor>(xy, f->prop, w), loss_.get(),
-                   {f->x, f->td, extrinsic_, l.p_w_f}, drop);
+                   {f->x, extrinsic_, l.p_w_f}, drop);
     }
 }
 
@@ -276,9 +277,8 @@ void Estimator::solve(EstimatorOutput* out) {
   ceres::Problem problem(po);
 
   for (auto& f : window_) {
-    problem.AddParameterBlock(f->x, kFrameSize, frame_manifold_.get());
-    problem.AddParameterBlock(f->td, 1);
-    if (!opt_.estimate_td) problem.SetParameterBlockConstant(f->td);
+    problem.AddParameterBlock(f->x, kFrameSize, opt_.estimate_td ? frame_manifold_.get() : frame_manifold_fixed_td_.get());
+    problem.AddParameterBlock(f->b, kBiasSize);
   }
   problem.AddParameterBlock(extrinsic_, 7, pose_manifold_.get());
   if (opt_.estimate_extrinsic == 0) problem.SetParameterBlockConstant(extrinsic_);
@@ -290,10 +290,10 @@ void Estimator::solve(EstimatorOutput* out) {
     if (b->pre_in && b->pre_in->dt() < 10.0) {
       const NavState xa = stateOf(*a);
       if (b->pre_in->needsRepropagation(xa.ba, xa.bg)) b->pre_in->repropagate(xa.ba, xa.bg);
-      problem.AddResidualBlock(new ImuFactor(b->pre_in, g_w_), nullptr, a->x, b->x);
+      problem.AddResidualBlock(new ImuFactor(b->pre_in, g_w_), nullptr, a->x, a->b, b->x, b->b);
     }
-    if (opt_.estimate_td && !opt_.single_td)
-      problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, opt_.sigma_o), nullptr, a->td, b->td);
+    if (opt_.estimate_td)
+      problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->x, b->x);
   }
   // Visual factors: triangulated landmarks seen at least twice.
   std::map<int, int> count;
@@ -305,7 +305,7 @@ void Estimator::solve(EstimatorOutput* out) {
     for (const auto& [id, xy] : f->obs) {
       auto it = landmarks_.find(id);
       if (it == landmarks_.end() || !it->second.triangulated || count[id] < 2) continue;
-      problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->x, f->td, extrinsic_,
+      problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->x, extrinsic_,
                                it->second.p_w_f);
       used.insert(id);
     }
@@ -370,15 +370,14 @@ std::string Estimator::checkFailure(const NavState& before) const {
   if (math::logQuat(before.q_w_b.conjugate() * x.q_w_b).norm() > 50.0 * M_PI / 180.0)
     return "rotation jumped by more than 50 deg in one frame";
   if (!x.p_w_b.allFinite() || !x.v_w_b.allFinite()) return "state is not finite";
-  if (std::abs(*window_.back()->td) > 0.3) return "time offset estimate beyond 300 ms";
+  if (std::abs(window_.back()->td()) > 0.3) return "time offset estimate beyond 300 ms";
   return "";
 }
 
 void Estimator::marginalizeOldest() {
   Frame* f0 = window_[0].get();
   auto m = std::make_shared<Marginalization>();
-  std::set<double*> drop0 = {f0->x, f0->td};
-  if (opt_.single_td) drop0.erase(&shared_td_);
+  std::set<double*> drop0 = {f0->x, f0->b};
   if (prior_) {
     std::set<double*> drop;
     for (double* b : prior_->keptBlocks())
@@ -388,10 +387,11 @@ void Estimator::marginalizeOldest() {
   if (window_.size() > 1) {
     Frame* f1 = window_[1].get();
     if (f1->pre_in && f1->pre_in->dt() < 10.0)
-      m->addFactor(std::make_unique<ImuFactor>(f1->pre_in, g_w_), nullptr, {f0->x, f1->x}, {f0->x});
-    if (opt_.estimate_td && !opt_.single_td)
-      m->addFactor(std::make_unique<TimeOffsetFactor>(f1->stamp - f0->stamp, opt_.sigma_o), nullptr,
-                   {f0->td, f1->td}, {f0->td});
+      m->addFactor(std::make_unique<ImuFactor>(f1->pre_in, g_w_), nullptr, {f0->x, f0->b, f1->x, f1->b},
+                   {f0->x, f0->b});
+    if (opt_.estimate_td)
+      m->addFactor(std::make_unique<TimeOffsetFactor>(f1->stamp - f0->stamp, sigmaO()), nullptr, {f0->x, f1->x},
+                   {f0->x});
   }
   // The oldest frame's own observations are dropped, not marginalised. With
   // world-point landmarks, marginalising a landmark with all its observations
@@ -422,10 +422,9 @@ void Estimator::pruneLandmarks() {
 void Estimator::dropFrame(size_t index) {
   Frame* f = window_[index].get();
   // If the prior still holds the frame's states, eliminate them from it alone.
-  if (prior_ && (prior_->involves(f->x) || prior_->involves(f->td))) {
+  if (prior_ && (prior_->involves(f->x) || prior_->involves(f->b))) {
     auto m = std::make_shared<Marginalization>();
-    std::set<double*> drop = {f->x};
-    if (!opt_.single_td) drop.insert(f->td);
+    std::set<double*> drop = {f->x, f->b};
     m->addFactor(std::make_unique<MarginalizationFactor>(prior_), nullptr, prior_->keptBlocks(), drop);
     if (m->marginalize()) prior_ = m;
     else prior_.reset();
@@ -478,7 +477,7 @@ void Estimator::slideWindow(double* marg_ms) {
 void Estimator::fillOutput(EstimatorOutput* out) const {
   const Frame& f = *window_.back();
   out->stamp = f.stamp;
-  out->td = *f.td;
+  out->td = f.td();
   out->state = stateOf(f);
   const PropagatedState& s = f.prop->state;
   out->t_corrected = s.t;
@@ -494,7 +493,7 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   if (!initialized_) return false;
   Frame* last = window_.back().get();
   if (!(t.stamp > last->stamp)) return true;  // old or repeated frame: nothing to do
-  const double td = *last->td;
+  const double td = last->td();
   const double half_span = std::min(0.35, std::max(0.1, std::abs(td) + 0.08));
   if (imu_.empty() || imu_.back().t < t.stamp + half_span) return false;
 
@@ -538,7 +537,7 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   for (auto& w : window_) {
     const double margin = 0.02;
     const PropagationCache& c = *w->prop->cache;
-    if (w->stamp + *w->td < c.firstTime() + margin || w->stamp + *w->td > c.lastTime() - margin) buildCache(w.get());
+    if (w->stamp + w->td() < c.firstTime() + margin || w->stamp + w->td() > c.lastTime() - margin) buildCache(w.get());
   }
   updatePropagation();
   triangulate();

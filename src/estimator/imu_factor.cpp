@@ -13,12 +13,20 @@ using Eigen::Vector3d;
 
 namespace {
 
-// Tangent-space Jacobian (15 columns) into the 16 ambient columns of a frame state.
-void scatter(const Matrix15d& J, double* ambient) {
-  Eigen::Map<Eigen::Matrix<double, 15, 16, Eigen::RowMajor>> A(ambient);
-  A.leftCols<6>() = J.leftCols<6>();
-  A.col(6).setZero();
-  A.rightCols<9>() = J.rightCols<9>();
+// Tangent-space Jacobian (15 columns: p, theta, v, ba, bg) into the ambient
+// columns of a frame block (11; q.w and td zero) and a bias block (6).
+void scatter(const Matrix15d& J, double* pose_vel, double* bias) {
+  if (pose_vel) {
+    Eigen::Map<Eigen::Matrix<double, 15, 11, Eigen::RowMajor>> A(pose_vel);
+    A.leftCols<6>() = J.leftCols<6>();
+    A.col(6).setZero();
+    A.middleCols<3>(kFrameV) = J.middleCols<3>(kV);
+    A.col(kFrameTd).setZero();
+  }
+  if (bias) {
+    Eigen::Map<Eigen::Matrix<double, 15, 6, Eigen::RowMajor>> B(bias);
+    B = J.rightCols<6>();
+  }
 }
 
 }  // namespace
@@ -33,13 +41,15 @@ ImuFactor::ImuFactor(std::shared_ptr<const Preintegration> pre, const Vector3d& 
 
 bool ImuFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const double* xi = parameters[0];
-  const double* xj = parameters[1];
+  const double* bi = parameters[1];
+  const double* xj = parameters[2];
+  const double* bj = parameters[3];
   const Vector3d p_i = posePosition(xi);
   const Quaterniond q_i = poseRotation(xi).normalized();
   const Vector3d p_j = posePosition(xj);
   const Quaterniond q_j = poseRotation(xj).normalized();
-  const Vector3d v_i(xi + kFrameV), ba_i(xi + kFrameBa), bg_i(xi + kFrameBg);
-  const Vector3d v_j(xj + kFrameV), ba_j(xj + kFrameBa), bg_j(xj + kFrameBg);
+  const Vector3d v_i(xi + kFrameV), ba_i(bi + kBiasA), bg_i(bi + kBiasG);
+  const Vector3d v_j(xj + kFrameV), ba_j(bj + kBiasA), bg_j(bj + kBiasG);
 
   const ImuDelta& d = pre_->delta();
   const double dt = d.dt;
@@ -65,7 +75,7 @@ bool ImuFactor::Evaluate(double const* const* parameters, double* residuals, dou
   const Matrix3d Jr_inv = math::rightJacobianInverse(r_theta);
   const Matrix3d R_ij = R_i_T * q_j.toRotationMatrix();
 
-  if (jacobians[0]) {
+  if (jacobians[0] || jacobians[1]) {
     Matrix15d J = Matrix15d::Zero();  // tangent columns [p, theta, v, ba, bg] of frame i
     J.block<3, 3>(kP, kP) = -R_i_T;
     J.block<3, 3>(kP, kTheta) = math::skew(R_i_T * dp_w);
@@ -83,16 +93,16 @@ bool ImuFactor::Evaluate(double const* const* parameters, double* residuals, dou
     J.block<3, 3>(kV, kBg) = -d.J_bias.block<3, 3>(kV, 3);
     J.block<3, 3>(kBa, kBa) = -Matrix3d::Identity();
     J.block<3, 3>(kBg, kBg) = -Matrix3d::Identity();
-    scatter(sqrt_info_ * J, jacobians[0]);
+    scatter(sqrt_info_ * J, jacobians[0], jacobians[1]);
   }
-  if (jacobians[1]) {
+  if (jacobians[2] || jacobians[3]) {
     Matrix15d J = Matrix15d::Zero();
     J.block<3, 3>(kP, kP) = R_i_T;
     J.block<3, 3>(kTheta, kTheta) = Jr_inv;
     J.block<3, 3>(kV, kV) = R_i_T;
     J.block<3, 3>(kBa, kBa) = Matrix3d::Identity();
     J.block<3, 3>(kBg, kBg) = Matrix3d::Identity();
-    scatter(sqrt_info_ * J, jacobians[1]);
+    scatter(sqrt_info_ * J, jacobians[2], jacobians[3]);
   }
   return true;
 }

@@ -2,6 +2,8 @@
 
 #include "td_vio/math/so3.h"
 
+#include <algorithm>
+
 namespace td_vio {
 
 namespace {
@@ -41,7 +43,7 @@ void blockMinus(const double* y, const double* x, int ambient, double* out) {
     poseMinus(y, x, out);
   } else if (ambient == kFrameSize) {
     poseMinus(y, x, out);
-    for (int i = 7; i < kFrameSize; ++i) out[i - 1] = y[i] - x[i];
+    for (int i = kFrameV; i < kFrameSize; ++i) out[i - 1] = y[i] - x[i];
   } else {
     for (int i = 0; i < ambient; ++i) out[i] = y[i] - x[i];
   }
@@ -66,19 +68,22 @@ bool PoseManifold::MinusJacobian(const double*, double* J) const {
 
 bool FrameStateManifold::Plus(const double* x, const double* delta, double* out) const {
   posePlus(x, delta, out);
-  for (int i = 7; i < kFrameSize; ++i) out[i] = x[i] + delta[i - 1];
+  for (int i = kFrameV; i < kFrameTd; ++i) out[i] = x[i] + delta[i - 1];
+  out[kFrameTd] = x[kFrameTd] + (estimate_td_ ? delta[kFrameTd - 1] : 0.0);
   return true;
 }
 bool FrameStateManifold::PlusJacobian(const double*, double* J) const {
-  selection(kFrameSize, kFrameTangent, J, true);
+  selection(kFrameSize, TangentSize(), J, true);
   return true;
 }
 bool FrameStateManifold::Minus(const double* y, const double* x, double* out) const {
-  blockMinus(y, x, kFrameSize, out);
+  double full[kFrameTangent];
+  blockMinus(y, x, kFrameSize, full);
+  std::copy(full, full + TangentSize(), out);
   return true;
 }
 bool FrameStateManifold::MinusJacobian(const double*, double* J) const {
-  selection(kFrameSize, kFrameTangent, J, false);
+  selection(kFrameSize, TangentSize(), J, false);
   return true;
 }
 

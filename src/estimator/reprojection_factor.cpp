@@ -11,13 +11,14 @@ using Eigen::Matrix3d;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
 
-void FramePropagation::update(const double* s, const double* td, const Vector3d& g_w) {
+void FramePropagation::update(const double* s, const double* b, const Vector3d& g_w) {
+  const double* td = s + kFrameTd;
   NavState x;
   x.p_w_b = posePosition(s);
   x.q_w_b = poseRotation(s).normalized();
   x.v_w_b = Vector3d(s + kFrameV);
-  x.ba = Vector3d(s + kFrameBa);
-  x.bg = Vector3d(s + kFrameBg);
+  x.ba = Vector3d(b + kBiasA);
+  x.bg = Vector3d(b + kBiasG);
   // An offset the solver pushes past the cached readings is held at their
   // edge for this evaluation (the window rebuilds the cache between solves).
   const double t_k = cache->frameTime();
@@ -32,9 +33,9 @@ ReprojectionFactor::ReprojectionFactor(const Eigen::Vector2d& xy, std::shared_pt
 
 bool ReprojectionFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const PropagatedState& s = frame_->state;
-  const Vector3d p_b_c = posePosition(parameters[2]);
-  const Quaterniond q_b_c = poseRotation(parameters[2]).normalized();
-  Eigen::Map<const Vector3d> p_w_f(parameters[3]);
+  const Vector3d p_b_c = posePosition(parameters[1]);
+  const Quaterniond q_b_c = poseRotation(parameters[1]).normalized();
+  Eigen::Map<const Vector3d> p_w_f(parameters[2]);
 
   const Matrix3d R_b_w = s.q_w_b.toRotationMatrix().transpose();
   const Matrix3d R_c_b = q_b_c.toRotationMatrix().transpose();
@@ -45,8 +46,8 @@ bool ReprojectionFactor::Evaluate(double const* const* parameters, double* resid
   if (!(std::abs(z) > 1e-9)) {
     r.setZero();
     if (jacobians) {
-      const int sizes[4] = {16, 1, 7, 3};
-      for (int i = 0; i < 4; ++i)
+      const int sizes[3] = {11, 7, 3};
+      for (int i = 0; i < 3; ++i)
         if (jacobians[i]) std::fill(jacobians[i], jacobians[i] + 2 * sizes[i], 0.0);
     }
     return true;
@@ -64,24 +65,21 @@ bool ReprojectionFactor::Evaluate(double const* const* parameters, double* resid
   const Eigen::Matrix<double, 2, 9> J_r_prop = J_proj * J_fc_prop;
 
   if (jacobians[0]) {
-    const Eigen::Matrix<double, 2, 15> J_r_state = J_r_prop * s.J_state;
-    Eigen::Map<Eigen::Matrix<double, 2, 16, Eigen::RowMajor>> J(jacobians[0]);
+    const Eigen::Matrix<double, 2, 9> J_r_state = J_r_prop * s.J_state.leftCols<9>();  // p, theta, v
+    Eigen::Map<Eigen::Matrix<double, 2, 11, Eigen::RowMajor>> J(jacobians[0]);
     J.leftCols<6>() = J_r_state.leftCols<6>();
     J.col(6).setZero();
-    J.rightCols<9>() = J_r_state.rightCols<9>();
+    J.middleCols<3>(kFrameV) = J_r_state.rightCols<3>();
+    J.col(kFrameTd) = J_r_prop * s.J_td;
   }
   if (jacobians[1]) {
-    Eigen::Map<Eigen::Matrix<double, 2, 1>> J(jacobians[1]);
-    J = J_r_prop * s.J_td;
-  }
-  if (jacobians[2]) {
-    Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J(jacobians[2]);
+    Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J(jacobians[1]);
     J.setZero();
     J.leftCols<3>() = J_proj * (-R_c_b);
     J.middleCols<3>(3) = J_proj * math::skew(f_c);
   }
-  if (jacobians[3]) {
-    Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[3]);
+  if (jacobians[2]) {
+    Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[2]);
     J = J_proj * R_c_b * R_b_w;
   }
   return true;

@@ -83,10 +83,12 @@ std::vector<double> poseBlock(const Vector3d& p, const Quaterniond& q) {
   return {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()};
 }
 
-std::vector<double> frameBlock(const Vector3d& p, const Quaterniond& q, const Vector3d& v, const Vector3d& ba,
-                               const Vector3d& bg) {
-  return {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), v.x(), v.y(), v.z(),
-          ba.x(), ba.y(), ba.z(), bg.x(), bg.y(), bg.z()};
+std::vector<double> poseVelBlock(const Vector3d& p, const Quaterniond& q, const Vector3d& v, double td = 0.0) {
+  return {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), v.x(), v.y(), v.z(), td};
+}
+
+std::vector<double> biasBlock(const Vector3d& ba, const Vector3d& bg) {
+  return {ba.x(), ba.y(), ba.z(), bg.x(), bg.y(), bg.z()};
 }
 
 }  // namespace
@@ -102,17 +104,19 @@ TEST(ImuFactor, JacobiansMatchCentralDifferences) {
   const NavState xi = traj.state(1.0), xj = traj.state(1.1);
   const Vector3d bai = ba + Vector3d(0.02, 0.01, -0.03), bgi = bg + Vector3d(0.003, -0.002, 0.001);
   const std::vector<std::vector<double>> blocks = {
-      frameBlock(xi.p_w_b + Vector3d(0.01, 0, 0), xi.q_w_b * math::expQuat(Vector3d(0.01, 0.02, 0)),
-                 xi.v_w_b + Vector3d(0, 0, 0.05), bai, bgi),
-      frameBlock(xj.p_w_b, xj.q_w_b * math::expQuat(Vector3d(0, -0.01, 0.02)), xj.v_w_b, ba, bg)};
+      poseVelBlock(xi.p_w_b + Vector3d(0.01, 0, 0), xi.q_w_b * math::expQuat(Vector3d(0.01, 0.02, 0)),
+                   xi.v_w_b + Vector3d(0, 0, 0.05)),
+      biasBlock(bai, bgi),
+      poseVelBlock(xj.p_w_b, xj.q_w_b * math::expQuat(Vector3d(0, -0.01, 0.02)), xj.v_w_b),
+      biasBlock(ba, bg)};
   std::string report;
   EXPECT_LT(jacobianError(factor, blocks, &report), 1e-5) << report;
 
   // At the truth (and linearisation biases) the whitened residual is small:
   // the 200 Hz discretisation error is a few micro-units against sigmas of
   // ~1e-3, so each whitened component is well below 1.
-  std::vector<std::vector<double>> truth = {frameBlock(xi.p_w_b, xi.q_w_b, xi.v_w_b, ba, bg),
-                                            frameBlock(xj.p_w_b, xj.q_w_b, xj.v_w_b, ba, bg)};
+  std::vector<std::vector<double>> truth = {poseVelBlock(xi.p_w_b, xi.q_w_b, xi.v_w_b), biasBlock(ba, bg),
+                                            poseVelBlock(xj.p_w_b, xj.q_w_b, xj.v_w_b), biasBlock(ba, bg)};
   std::vector<const double*> p;
   for (auto& b : truth) p.push_back(b.data());
   Eigen::Matrix<double, 15, 1> r;
@@ -135,28 +139,30 @@ TEST(ReprojectionFactor, JacobiansMatchCentralDifferencesForBothSignsOfTd) {
     const Quaterniond q_w_c = traj.q(t_k + td) * q_b_c;
     const Vector3d p_w_c = traj.p(t_k + td) + traj.q(t_k + td) * p_b_c;
     const Vector3d p_w_f = p_w_c + q_w_c * Vector3d(0.4, -0.3, 3.0);
+    std::vector<double> bias = biasBlock(ba, bg);
     std::vector<std::vector<double>> blocks = {
-        frameBlock(x.p_w_b, x.q_w_b, x.v_w_b, ba, bg),
-        {td},
+        poseVelBlock(x.p_w_b, x.q_w_b, x.v_w_b, td),
         poseBlock(p_b_c, q_b_c),
         {p_w_f.x(), p_w_f.y(), p_w_f.z()}};
     // The evaluation callback's job: propagate for the current values before
     // each evaluation. Wrap the factor so each (perturbed) evaluation does it.
-    class Wrapped : public ceres::SizedCostFunction<2, 16, 1, 7, 3> {
+    class Wrapped : public ceres::SizedCostFunction<2, 11, 7, 3> {
      public:
-      Wrapped(std::shared_ptr<FramePropagation> f, Vector3d g) : f_(f), g_(g), inner_(Eigen::Vector2d(0.1, -0.08), f, 300.0) {}
+      Wrapped(std::shared_ptr<FramePropagation> f, const double* bias, Vector3d g)
+          : f_(f), bias_(bias), g_(g), inner_(Eigen::Vector2d(0.1, -0.08), f, 300.0) {}
       bool Evaluate(double const* const* p, double* r, double** J) const override {
-        f_->update(p[0], p[1], g_);
+        f_->update(p[0], bias_, g_);
         return inner_.Evaluate(p, r, J);
       }
       std::shared_ptr<FramePropagation> f_;
+      const double* bias_;
       Vector3d g_;
       ReprojectionFactor inner_;
-    } wrapped(frame, traj.g_w());
+    } wrapped(frame, bias.data(), traj.g_w());
     std::string report;
     EXPECT_LT(jacobianError(wrapped, blocks, &report), 1e-5) << "td " << td << "\n" << report;
     // At the true pose the residual vanishes for the true observation.
-    frame->update(blocks[0].data(), blocks[1].data(), traj.g_w());
+    frame->update(blocks[0].data(), bias.data(), traj.g_w());
     ReprojectionFactor exact(Eigen::Vector2d(0.4 / 3.0, -0.1), frame, 300.0);
     std::vector<const double*> p;
     for (auto& b : blocks) p.push_back(b.data());
@@ -169,10 +175,12 @@ TEST(ReprojectionFactor, JacobiansMatchCentralDifferencesForBothSignsOfTd) {
 
 TEST(TimeOffsetFactor, JacobiansAndWeight) {
   TimeOffsetFactor f(0.05, 0.005);
+  const auto a = poseVelBlock(Vector3d(1, 2, 3), Quaterniond::Identity(), Vector3d(0.1, 0, 0), 0.031);
+  const auto b = poseVelBlock(Vector3d(1, 2, 4), Quaterniond::Identity(), Vector3d(0.1, 0, 0), 0.034);
   std::string report;
-  EXPECT_LT(jacobianError(f, {{0.031}, {0.034}}, &report), 1e-9) << report;
-  double a = 0.031, b = 0.034, r;
-  const double* p[2] = {&a, &b};
+  EXPECT_LT(jacobianError(f, {a, b}, &report), 1e-9) << report;
+  double r;
+  const double* p[2] = {a.data(), b.data()};
   f.Evaluate(p, &r, nullptr);
   EXPECT_NEAR(r, 0.003 / (0.005 * std::sqrt(0.05)), 1e-12);
 }

@@ -124,6 +124,7 @@ class Estimator {
   void pruneLandmarks();
   void addVisualFactors(Marginalization* m, const std::set<int>& ids, Frame* dropped);
   NavState stateOf(const Frame& f) const;
+  double sigmaO() const;
   void fillOutput(EstimatorOutput* out) const;
 
   EstimatorOptions opt_;
@@ -134,11 +135,11 @@ class Estimator {
   std::deque<std::unique_ptr<Frame>> window_;
   std::map<int, Landmark> landmarks_;
   double extrinsic_[7];
-  double shared_td_ = 0.0;
   std::shared_ptr<Marginalization> prior_;
   std::unique_ptr<ceres::LossFunction> loss_;
   std::unique_ptr<ceres::Manifold> pose_manifold_;
   std::unique_ptr<ceres::Manifold> frame_manifold_;
+  std::unique_ptr<ceres::Manifold> frame_manifold_fixed_td_;
   int solve_landmarks_ = 0;
 };
 

@@ -1,7 +1,7 @@
 #pragma once
 // Inertial residual of eq. (3) between consecutive window frames i and j,
-// whitened by the preintegration covariance. Blocks: frame state i, frame
-// state j. Jacobians are analytic, on the tangent spaces.
+// whitened by the preintegration covariance. Blocks: frame i (pose, velocity,
+// td: no Jacobian on td), bias i, frame j, bias j. Jacobians are analytic, on the tangent spaces.
 
 #include "td_vio/imu/preintegration.h"
 
@@ -11,7 +11,7 @@
 
 namespace td_vio {
 
-class ImuFactor : public ceres::SizedCostFunction<15, 16, 16> {
+class ImuFactor : public ceres::SizedCostFunction<15, 11, 6, 11, 6> {
  public:
   // The preintegration stays owned by the window; g_w = (0, 0, |g|).
   ImuFactor(std::shared_ptr<const Preintegration> pre, const Eigen::Vector3d& g_w);

@@ -2,7 +2,9 @@
 // Visual residual at the corrected image time t_k + td_k (sections 4.1, 4.3):
 // the landmark p_w_f projected with the body pose at t_k + td_k, which comes
 // from IMU propagation of frame k's state (p, q, v, biases) over td_k.
-// Blocks: frame state k, td_k, extrinsic (p_b_c, q_b_c), p_w_f.
+// Blocks: frame k (pose, velocity, td_k), extrinsic (p_b_c, q_b_c), p_w_f. The biases
+// enter the propagation at their current values without a Jacobian (the
+// paper's 0_{3x6}: over |td| of 0.1 s their effect is below 0.5 td^2 |dba|).
 //
 // Landmarks are world points (as in the paper) rather than VINS-Mono's
 // inverse depths: with a per-frame td an inverse depth would tie every
@@ -24,10 +26,10 @@ struct FramePropagation {
   std::shared_ptr<PropagationCache> cache;
   PropagatedState state;
   // Recomputes `state` from the parameter blocks' current values.
-  void update(const double* frame_state, const double* td, const Eigen::Vector3d& g_w);
+  void update(const double* frame, const double* bias, const Eigen::Vector3d& g_w);
 };
 
-class ReprojectionFactor : public ceres::SizedCostFunction<2, 16, 1, 7, 3> {
+class ReprojectionFactor : public ceres::SizedCostFunction<2, 11, 7, 3> {
  public:
   // xy: measured undistorted normalised coordinates; sqrt_info: 1/sigma on
   // the normalised plane (VINS-Mono: focal / 1.5 px).

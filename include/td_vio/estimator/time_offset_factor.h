@@ -4,20 +4,23 @@
 
 #include <ceres/sized_cost_function.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace td_vio {
 
-class TimeOffsetFactor : public ceres::SizedCostFunction<1, 1, 1> {
+// Blocks: the two frames' blocks (td is their last entry).
+class TimeOffsetFactor : public ceres::SizedCostFunction<1, 11, 11> {
  public:
   // dt: t_j - t_i [s]; sigma_o: random-walk density [s / sqrt(s)].
   TimeOffsetFactor(double dt, double sigma_o) : weight_(1.0 / (sigma_o * std::sqrt(std::max(dt, 1e-6)))) {}
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    residuals[0] = weight_ * (parameters[1][0] - parameters[0][0]);
-    if (jacobians) {
-      if (jacobians[0]) jacobians[0][0] = -weight_;
-      if (jacobians[1]) jacobians[1][0] = weight_;
-    }
+    residuals[0] = weight_ * (parameters[1][10] - parameters[0][10]);
+    for (int i = 0; i < 2; ++i)
+      if (jacobians && jacobians[i]) {
+        std::fill(jacobians[i], jacobians[i] + 11, 0.0);
+        jacobians[i][10] = i == 0 ? -weight_ : weight_;
+      }
     return true;
   }
 
