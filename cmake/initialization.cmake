@@ -12,11 +12,21 @@ target_link_libraries(td_vio_initialization PUBLIC td_vio_core)
 add_executable(td_vio_initialization_table src/tools/initialization_success_table.cpp)
 target_link_libraries(td_vio_initialization_table td_vio_initialization)
 
-install(TARGETS td_vio_initialization
+# ROS adapters of the initialiser (message conversions, feature bags) and its nodelet.
+add_library(td_vio_initialization_ros src/ros/initial_state_conversions.cpp)
+target_link_libraries(td_vio_initialization_ros PUBLIC td_vio_ros td_vio_initialization)
+add_dependencies(td_vio_initialization_ros ${PROJECT_NAME}_generate_messages_cpp)
+
+add_library(td_vio_initialization_nodelets src/ros/initializer_nodelet.cpp)
+target_link_libraries(td_vio_initialization_nodelets td_vio_initialization_ros)
+add_dependencies(td_vio_initialization_nodelets ${PROJECT_NAME}_generate_messages_cpp)
+
+install(TARGETS td_vio_initialization td_vio_initialization_ros td_vio_initialization_nodelets
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(TARGETS td_vio_initialization_table
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES nodelet_plugins_initialization.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   # Renders of the initialiser's own scenarios (test/initialization/<name>.yaml).
@@ -42,4 +52,13 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_init_gtest(test_init_alignment test/initialization/test_visual_inertial_alignment.cpp)
   td_vio_init_gtest(test_init_time_offset test/initialization/test_time_offset_search.cpp)
   td_vio_init_gtest(test_init_initializer test/initialization/test_initializer.cpp)
+  td_vio_init_gtest(test_init_april test/initialization/test_initializer_april.cpp)
+  target_link_libraries(test_init_april td_vio_initialization_ros)
+
+  # rostest: the initialiser nodelet in a manager, fed a real feature bag.
+  find_package(rostest REQUIRED)
+  add_rostest_gtest(test_initializer_nodelet test/ros/initializer_nodelet.test test/ros/test_initializer_nodelet.cpp)
+  target_link_libraries(test_initializer_nodelet td_vio_initialization_ros)
+  target_compile_definitions(test_initializer_nodelet PRIVATE TD_VIO_SOURCE_DIR="${TD_VIO_SOURCE_DIR}")
+  add_dependencies(test_initializer_nodelet td_vio_initialization_nodelets)
 endif()

@@ -45,6 +45,25 @@ InitRecording withExtraTimeOffset(const InitRecording& rec, double extra_td) {
   return out;
 }
 
+std::vector<GroundTruthState> readTumPoses(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError("cannot read " + path);
+  std::vector<GroundTruthState> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    GroundTruthState g;
+    double qx, qy, qz, qw;
+    if (!(ss >> g.t >> g.x.p_w_b.x() >> g.x.p_w_b.y() >> g.x.p_w_b.z() >> qx >> qy >> qz >> qw))
+      throw DataError(path + ": bad line '" + line + "'");
+    g.x.q_w_b = Eigen::Quaterniond(qw, qx, qy, qz).normalized();
+    out.push_back(g);
+  }
+  if (out.empty()) throw DataError(path + ": no poses");
+  return out;
+}
+
 NavState groundTruthAt(const std::vector<GroundTruthState>& gt, double t) {
   if (gt.empty() || t < gt.front().t || t > gt.back().t) throw std::out_of_range("ground truth does not cover t");
   auto hi = std::lower_bound(gt.begin(), gt.end(), t,

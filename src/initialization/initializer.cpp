@@ -56,8 +56,9 @@ void Initializer::addFrame(const TrackedFrame& frame) {
     double par;
     int common;
     pairParallax(toSfmFrame(window_[n - 3]), toSfmFrame(window_[n - 1]), opt_.sfm.focal, &par, &common);
-    if (par < opt_.keyframe_parallax_px &&
-        window_[n - 1].stamp - window_[n - 3].stamp < opt_.max_keyframe_interval)
+    const double gap = window_[n - 1].stamp - window_[n - 3].stamp;
+    if ((par < opt_.keyframe_parallax_px && gap < opt_.max_keyframe_interval) ||
+        window_[n - 2].stamp - window_[n - 3].stamp < opt_.min_frame_interval - 1e-3)
       window_.erase(window_.begin() + (n - 2));
   }
   while (static_cast<int>(window_.size()) > opt_.window_size) window_.pop_front();
@@ -152,7 +153,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
 
   // Preintegration between the camera times t_k + td, gyroscope bias, alignment.
   t0 = std::chrono::steady_clock::now();
-  const Eigen::Vector3d ba = Eigen::Vector3d::Zero();
+  Eigen::Vector3d ba = Eigen::Vector3d::Zero();
   std::vector<AlignmentFrame> af(K);
   for (int k = 0; k < K; ++k) {
     af[k].R_c0_b = d.sfm.q_c0_c[k].toRotationMatrix() * opt_.R_b_c.transpose();
@@ -171,6 +172,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   AlignmentOptions ao;
   ao.covariance_weighting = opt_.enable_covariance_weighting;
   ao.model_visual_noise = opt_.model_visual_noise;
+  ao.estimate_acc_bias = opt_.estimate_acc_bias;
   ao.g_norm = opt_.g_norm;
   const bool align_ok = alignVisualInertial(af, pre, opt_.p_b_c, ao, &d.alignment, &why);
   if (!align_ok) {
@@ -178,6 +180,15 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     return fail("alignment", why);
   }
   const AlignmentResult& a = d.alignment;
+  if (a.scale_sigma > opt_.max_scale_sigma * a.scale) {
+    d.ms_align = msSince(t0);
+    std::ostringstream ss;
+    ss.precision(3);
+    ss << "scale not observable enough: sigma " << 100.0 * a.scale_sigma / a.scale << " % (max "
+       << 100.0 * opt_.max_scale_sigma << " %); accelerate more";
+    return fail("alignment", ss.str());
+  }
+  ba = a.ba;
 
   // World frame: z up, yaw of body 0 zero. States at the camera times t_k + td ...
   const Eigen::Vector3d g_w(0.0, 0.0, opt_.g_norm);

@@ -110,15 +110,17 @@ bool registerByPnp(int k, const Pose& guess, const std::map<int, Track>& tracks,
   return true;
 }
 
+// Rotation as angle-axis: all camera blocks have size 3, for Ceres' fixed-size
+// Schur eliminator.
 struct ReprojectionCost {
   ReprojectionCost(const Eigen::Vector2d& xy, double focal) : xy_(xy), f_(focal) {}
   template <typename T>
-  bool operator()(const T* q, const T* t, const T* p, T* r) const {
-    const Eigen::Map<const Eigen::Quaternion<T>> Q(q);
-    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tt(t), P(p);
-    const Eigen::Matrix<T, 3, 1> pc = Q * P + tt;
-    r[0] = (pc.x() / pc.z() - T(xy_.x())) * T(f_);
-    r[1] = (pc.y() / pc.z() - T(xy_.y())) * T(f_);
+  bool operator()(const T* aa, const T* t, const T* p, T* r) const {
+    T pc[3];
+    ceres::AngleAxisRotatePoint(aa, p, pc);
+    pc[0] += t[0], pc[1] += t[1], pc[2] += t[2];
+    r[0] = (pc[0] / pc[2] - T(xy_.x())) * T(f_);
+    r[1] = (pc[1] / pc[2] - T(xy_.y())) * T(f_);
     return true;
   }
   Eigen::Vector2d xy_;
@@ -226,25 +228,31 @@ bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmRes
 
   // Bundle adjustment, twice: the second pass without the points the first
   // one shows beyond max_reprojection_px (outliers the tracker let through).
-  std::vector<Eigen::Vector4d> qv(K);
-  for (int k = 0; k < K; ++k) qv[k] = poses[k].q.coeffs();
+  std::vector<Eigen::Vector3d> qv(K);  // angle-axis of R_c_w
+  for (int k = 0; k < K; ++k) {
+    const Eigen::AngleAxisd aa(poses[k].q);
+    qv[k] = aa.angle() * aa.axis();
+  }
+  auto rotation = [&](int k) {
+    const double a = qv[k].norm();
+    return a < 1e-12 ? Eigen::Quaterniond::Identity()
+                     : Eigen::Quaterniond(Eigen::AngleAxisd(a, qv[k] / a));
+  };
   for (int pass = 0; pass < 2; ++pass) {
     if (pass == 1) {
       for (auto& kv : tracks) {
         Track& tr = kv.second;
         if (!tr.triangulated) continue;
         for (const auto& o : tr.obs) {
-          const Eigen::Quaterniond q(qv[o.first]);
-          const Eigen::Vector3d pc = q.normalized() * tr.p + poses[o.first].t;
+          const Eigen::Vector3d pc = rotation(o.first) * tr.p + poses[o.first].t;
           if (pc.z() < 1e-3 || opt.focal * (pc.head<2>() / pc.z() - o.second).norm() > opt.max_reprojection_px)
             tr.triangulated = false;
         }
       }
     }
     ceres::Problem problem;
-    ceres::Manifold* quat = new ceres::EigenQuaternionManifold;  // shared; the problem deletes it once
     for (int k = 0; k < K; ++k) {
-      problem.AddParameterBlock(qv[k].data(), 4, quat);
+      problem.AddParameterBlock(qv[k].data(), 3);
       problem.AddParameterBlock(poses[k].t.data(), 3);
     }
     int n_obs = 0;
@@ -253,7 +261,7 @@ bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmRes
       if (!tr.triangulated) continue;
       for (const auto& o : tr.obs) {
         problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 4, 3, 3>(
+            new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 3, 3, 3>(
                 new ReprojectionCost(o.second, opt.focal)),
             new ceres::HuberLoss(1.0), qv[o.first].data(), poses[o.first].t.data(), tr.p.data());
         ++n_obs;
@@ -266,14 +274,17 @@ bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmRes
     problem.SetManifold(poses[r].t.data(), new ceres::SphereManifold<3>);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_SCHUR;
-    so.max_num_iterations = opt.max_ba_iterations;
-    so.max_solver_time_in_seconds = 0.2;
+    // The first pass only has to expose the outliers.
+    so.max_num_iterations = pass == 0 ? std::max(1, opt.max_ba_iterations / 2) : opt.max_ba_iterations;
+    so.max_solver_time_in_seconds = opt.max_ba_seconds;
+    so.function_tolerance = 1e-5;
+    so.logging_type = ceres::SILENT;
     so.num_threads = 1;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     if (summary.termination_type == ceres::FAILURE) return fail("bundle adjustment failed");
   }
-  for (int k = 0; k < K; ++k) poses[k].q = Eigen::Quaterniond(qv[k]).normalized();
+  for (int k = 0; k < K; ++k) poses[k].q = rotation(k).normalized();
 
   // Drop points with a large error anywhere; the rest give the RMS.
   double sq = 0.0;

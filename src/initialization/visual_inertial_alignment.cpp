@@ -71,8 +71,12 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
 
   // Unknowns [v_0 .. v_K-1 (each in its body frame), gravity block, s / 100].
   // gravity block: g_c0 (3) in the free solve, w (2) on the tangent plane in the refinement.
+  // The accelerometer bias needs the weighting (its prior is in the same units).
+  const bool estimate_ba = opt.estimate_acc_bias && opt.covariance_weighting;
   double var_a = 0.0, var_b = 0.0;  // visual variances of the alpha and beta rows
   double est_var_a = 0.0, est_var_b = 0.0;
+  double scale_var_raw = 0.0;
+  int n_unknowns = 0;
   double* x_var_a = &est_var_a;
   double* x_var_b = &est_var_b;
   // Residual sums for the visual-noise estimate: squared alpha and beta
@@ -80,7 +84,9 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
   double ea2 = 0.0, eb2 = 0.0, tra = 0.0, trb = 0.0;
   auto solve = [&](bool tangent, const Eigen::Vector3d& g0, Eigen::VectorXd* x, double* cost) {
     const int ng = tangent ? 2 : 3;
-    const int n = 3 * K + ng + 1;
+    const int nb = (tangent && estimate_ba) ? 3 : 0;  // accelerometer bias, refinement only
+    const int ne = ng + nb;
+    const int n = 3 * K + ne + 1;
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
     Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
     Eigen::Matrix<double, 3, Eigen::Dynamic> G(3, ng);
@@ -101,11 +107,16 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
       const Eigen::Matrix3d Ri_t = frames[i].R_c0_b.transpose();
       const Eigen::Matrix3d& Rj = frames[j].R_c0_b;
       // Local unknowns [v_i, v_j, gravity block, s]
-      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(6, 6 + ng + 1);
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(6, 6 + ne + 1);
       Eigen::Matrix<double, 6, 1> b;
       A.block<3, 3>(0, 0) = -dt * I;
       A.block(0, 6, 3, ng) = 0.5 * dt * dt * Ri_t * G;
-      A.block<3, 1>(0, 6 + ng) = Ri_t * (frames[j].p_c0_c - frames[i].p_c0_c) / kScaleFactor;
+      A.block<3, 1>(0, 6 + ne) = Ri_t * (frames[j].p_c0_c - frames[i].p_c0_c) / kScaleFactor;
+      if (nb) {
+        // alpha(ba) = alpha + J_alpha_ba ba (linearised at ba = 0), likewise beta.
+        A.block<3, 3>(0, 6 + ng) = -pre[i].delta().J_bias.block<3, 3>(kP, 0);
+        A.block<3, 3>(3, 6 + ng) = -pre[i].delta().J_bias.block<3, 3>(kV, 0);
+      }
       b.head<3>() = pre[i].delta().alpha + Ri_t * Rj * p_b_c - p_b_c;
       A.block<3, 3>(3, 0) = -I;
       A.block<3, 3>(3, 3) = Ri_t * Rj;
@@ -120,25 +131,32 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
       const Eigen::MatrixXd h = AtW * A;
       const Eigen::VectorXd r = AtW * b;
       // Scatter into the global system.
-      std::vector<int> map(6 + ng + 1);
+      std::vector<int> map(6 + ne + 1);
       for (int c = 0; c < 3; ++c) map[c] = 3 * i + c, map[3 + c] = 3 * j + c;
-      for (int c = 0; c < ng + 1; ++c) map[6 + c] = 3 * K + c;
-      for (int r1 = 0; r1 < 6 + ng + 1; ++r1) {
+      for (int c = 0; c < ne + 1; ++c) map[6 + c] = 3 * K + c;
+      for (int r1 = 0; r1 < 6 + ne + 1; ++r1) {
         g(map[r1]) += r(r1);
-        for (int c1 = 0; c1 < 6 + ng + 1; ++c1) H(map[r1], map[c1]) += h(r1, c1);
+        for (int c1 = 0; c1 < 6 + ne + 1; ++c1) H(map[r1], map[c1]) += h(r1, c1);
       }
       As.push_back(A);
       bs.push_back(b);
       Ws.push_back(W);
     }
-    *x = H.ldlt().solve(g);
+    if (nb) H.block<3, 3>(3 * K + ng, 3 * K + ng) += Eigen::Matrix3d::Identity() / (opt.acc_bias_prior * opt.acc_bias_prior);
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
+    *x = ldlt.solve(g);
+    // Variance of the scale unknown (s / 100) for the uncertainty gate.
+    Eigen::VectorXd e_s = Eigen::VectorXd::Zero(n);
+    e_s(n - 1) = 1.0;
+    scale_var_raw = ldlt.solve(e_s)(n - 1);
+    n_unknowns = n;
     double c = 0.0;
     ea2 = eb2 = tra = trb = 0.0;
     for (int i = 0; i + 1 < K; ++i) {
-      Eigen::VectorXd xl(6 + ng + 1);
+      Eigen::VectorXd xl(6 + ne + 1);
       xl.head<3>() = x->segment<3>(3 * i);
       xl.segment<3>(3) = x->segment<3>(3 * (i + 1));
-      xl.tail(ng + 1) = x->tail(ng + 1);
+      xl.tail(ne + 1) = x->tail(ne + 1);
       const Eigen::Matrix<double, 6, 1> e = As[i] * xl - bs[i];
       c += e.dot(Ws[i] * e);
       ea2 += e.head<3>().squaredNorm();
@@ -148,7 +166,7 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
       trb += C.block<3, 3>(kV, kV).trace();
     }
     // Moment estimate of the visual variances with the degrees-of-freedom correction.
-    const double m = 6.0 * (K - 1), dof_factor = m / std::max(1.0, m - (3.0 * K + ng + 1));
+    const double m = 6.0 * (K - 1), dof_factor = m / std::max(1.0, m - (3.0 * K + ne + 1));
     *x_var_a = std::max(0.0, (dof_factor * ea2 - tra) / (3.0 * (K - 1)));
     *x_var_b = std::max(0.0, (dof_factor * eb2 - trb) / (3.0 * (K - 1)));
     *cost = c;
@@ -186,9 +204,18 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
     tangentBasis(g, &b1, &b2);
     g = (g + b1 * x(3 * K) + b2 * x(3 * K + 1)).normalized() * opt.g_norm;
   }
-  const double s = x(3 * K + 2) / kScaleFactor;
+  const int ne_refined = 2 + (estimate_ba ? 3 : 0);
+  const double s = x(3 * K + ne_refined) / kScaleFactor;
+  res->ba = estimate_ba ? Eigen::Vector3d(x.segment<3>(3 * K + 2)) : Eigen::Vector3d::Zero();
   if (!(s > 0.0)) return fail("alignment: scale not positive after the gravity refinement");
   res->scale = s;
+  // Standard deviation of the scale: the inverse normal matrix, times the
+  // residual's chi-square per degree of freedom when that exceeds one (or
+  // always, without the weighting, whose units are arbitrary).
+  const double dof = std::max(1.0, 6.0 * (K - 1) - n_unknowns);
+  const double chi2 = cost / dof;
+  const double f = opt.covariance_weighting ? std::max(1.0, chi2) : chi2;
+  res->scale_sigma = std::sqrt(std::max(0.0, scale_var_raw * f)) / kScaleFactor;
   res->g_c0 = g;
   res->cost = cost;
   res->v_b.resize(K);

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Renders the 40 start times of the initialiser's success table: 5 starts spread
-# over each of 8 EuRoC trajectories (from 15 s after the start to 15 s before
-# the end), 4 s each, global shutter, td 0 (the table relabels the image stamps
-# for the other offsets). Then runs td_vio_initialization_table on them.
+# over each of 8 EuRoC trajectories (from 20 s after the start to 20 s before
+# the end), 8 s each (the initialiser may wait for enough motion), global
+# shutter, td 0 (the table relabels the image stamps for the other offsets).
+# Then runs td_vio_initialization_table on them.
 #
 #   src/tools/initialization_render_starts.sh <out dir> [table binary]
 set -euo pipefail
@@ -18,12 +19,12 @@ DIRS=()
 for entry in $SEQUENCES; do
   seq="${entry%%:*}"; len="${entry##*:}"
   for i in 0 1 2 3 4; do
-    start=$(python3 -c "print(round(15 + $i * ($len - 34) / 4, 1))")
+    start=$(python3 -c "print(round(20 + $i * ($len - 48) / 4, 1))")
     name="init_${seq}_s${start}"
     yaml="$OUT/scenarios/$name.yaml"
     cat > "$yaml" <<YAML
 description: "initialiser success table: $seq from $start s"
-trajectory: {type: euroc, sequence: $seq, start: $start, duration: 4.0}
+trajectory: {type: euroc, sequence: $seq, start: $start, duration: 8.0}
 camera: {shutter: global}
 td: {profile: constant, value: 0.0}
 YAML

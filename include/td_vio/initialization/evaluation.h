@@ -31,6 +31,10 @@ InitRecording loadSimulatorRun(const std::string& dir);
 // true offset becomes td_true + extra_td (the simulator's stamp = true time - td).
 InitRecording withExtraTimeOffset(const InitRecording& rec, double extra_td);
 
+// TUM trajectory (t x y z qx qy qz qw) as ground truth with zero velocity
+// and biases; DataError when unreadable or empty.
+std::vector<GroundTruthState> readTumPoses(const std::string& path);
+
 // Ground truth at t (linear in position and velocity, slerp in rotation);
 // std::out_of_range outside.
 NavState groundTruthAt(const std::vector<GroundTruthState>& gt, double t);

@@ -26,6 +26,9 @@ struct InitializerOptions {
   // closer than max_keyframe_interval.
   double keyframe_parallax_px = 10.0;  // on the 460 px virtual focal
   double max_keyframe_interval = 0.3;  // [s]
+  // Frames closer than this to the one before are dropped the same way: the
+  // window spans at least (K - 1) * min_frame_interval, for the scale.
+  double min_frame_interval = 0.2;     // [s]
   int min_features = 20;               // per frame
   double min_acc_excitation = 0.2;     // [m/s^2] std of the per-interval mean specific force
   SfmOptions sfm;                      // min_parallax_px (30 px), min_correspondences, ...
@@ -34,6 +37,10 @@ struct InitializerOptions {
   double td_initial = 0.0;             // [s] used when the search is off
   bool enable_covariance_weighting = true;
   bool model_visual_noise = true;      // see AlignmentOptions::model_visual_noise
+  bool estimate_acc_bias = true;       // see AlignmentOptions::estimate_acc_bias
+  // Refused (and retried on later frames) when the alignment's relative scale
+  // standard deviation exceeds this: too little acceleration for the scale.
+  double max_scale_sigma = 0.02;
   ImuNoise noise;
   double g_norm = 9.81;
   Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();  // camera to body

@@ -31,6 +31,10 @@ struct AlignmentOptions {
   // IMU covariance alone, exactly as the paper.
   bool model_visual_noise = true;
   int visual_noise_iterations = 2;
+  // With the weighting: solve the accelerometer bias in the gravity
+  // refinement too, with a zero-mean prior of acc_bias_prior [m/s^2].
+  bool estimate_acc_bias = true;
+  double acc_bias_prior = 0.2;
   double g_norm = 9.81;
   int refine_iterations = 4;
   double max_g_norm_error = 1.0;     // [m/s^2] of the unconstrained solve (as VINS-Mono)
@@ -40,6 +44,8 @@ struct AlignmentResult {
   std::vector<Eigen::Vector3d> v_b;  // velocity of body k in body frame k
   Eigen::Vector3d g_c0 = Eigen::Vector3d::Zero();  // gravity reaction in camera-0 frame, |g| fixed
   double scale = 0.0;                // metric scale of the visual positions
+  Eigen::Vector3d ba = Eigen::Vector3d::Zero();  // accelerometer bias (zero unless estimated)
+  double scale_sigma = 0.0;          // standard deviation of the scale from the solve
   double g_norm_unconstrained = 0.0; // |g| of the solve before refinement
   double cost = 0.0;                 // weighted cost of the refined solution
   double var_alpha_visual = 0.0;     // [m^2] visual variance added to the alpha rows

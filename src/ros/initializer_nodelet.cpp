@@ -1,0 +1,130 @@
+// td_vio/InitializerNodelet: a thin adapter over the core Initializer.
+// Subscribes to the tracker's zero-copy features and to the IMU; after every
+// frame (and, while the IMU has not reached the window plus the offset search
+// range, after IMU readings) it attempts to initialise, logging why not at a
+// throttled rate. On success it publishes, under the nodelet's name:
+//   initial_state  td_vio/InitialStateMsg, latched, shared as a ConstPtr
+// and waits until a reset request arrives on
+//   reset          std_msgs/Bool (true: forget everything, initialise again)
+// Parameters: ~config_file (VINS-Mono YAML: extrinsics, IMU noise, g_norm,
+// td, imu_topic), ~feature_topic (default /feature_tracker/feature_frame),
+// ~window_size, ~enable_td_search, ~enable_covariance_weighting (optional).
+
+#include "td_vio/FeatureFrame.h"
+#include "td_vio/config/yaml_reader.h"
+#include "td_vio/initialization/initializer.h"
+#include "td_vio/ros/feature_conversions.h"
+#include "td_vio/ros/imu_conversions.h"
+#include "td_vio/ros/initial_state_conversions.h"
+
+#include <nodelet/nodelet.h>
+#include <pluginlib/class_list_macros.hpp>
+#include <ros/ros.h>
+#include <sensor_msgs/Imu.h>
+#include <std_msgs/Bool.h>
+
+#include <memory>
+#include <mutex>
+
+namespace td_vio {
+
+class InitializerNodelet : public nodelet::Nodelet {
+ private:
+  void onInit() override {
+    ros::NodeHandle& nh = getNodeHandle();
+    ros::NodeHandle& pnh = getPrivateNodeHandle();
+    std::string config;
+    if (!pnh.getParam("config_file", config)) {
+      NODELET_FATAL("parameter %s/config_file (the VINS-Mono YAML) is not set", pnh.getNamespace().c_str());
+      ros::requestShutdown();
+      return;
+    }
+    std::string imu_topic;
+    try {
+      options_ = InitializerOptions::load(config);
+      imu_topic = YamlReader(config).text("imu_topic");
+    } catch (const std::exception& e) {
+      NODELET_FATAL("%s", e.what());
+      ros::requestShutdown();
+      return;
+    }
+    pnh.param("window_size", options_.window_size, options_.window_size);
+    pnh.param("enable_td_search", options_.enable_td_search, options_.enable_td_search);
+    pnh.param("enable_covariance_weighting", options_.enable_covariance_weighting,
+              options_.enable_covariance_weighting);
+    std::string feature_topic;
+    pnh.param<std::string>("feature_topic", feature_topic, "/feature_tracker/feature_frame");
+    init_ = std::make_unique<Initializer>(options_);
+    state_pub_ = pnh.advertise<InitialStateMsg>("initial_state", 1, true);
+    reset_sub_ = pnh.subscribe("reset", 10, &InitializerNodelet::onReset, this);
+    imu_sub_ = nh.subscribe(imu_topic, 2000, &InitializerNodelet::onImu, this, ros::TransportHints().tcpNoDelay());
+    feature_sub_ = nh.subscribe(feature_topic, 100, &InitializerNodelet::onFeatures, this);
+    NODELET_INFO("initialiser on %s and %s: window %d, td search %s (+-%.0f ms), covariance weighting %s",
+                 feature_topic.c_str(), imu_topic.c_str(), options_.window_size,
+                 options_.enable_td_search ? "on" : "off", 1e3 * options_.td_search.range,
+                 options_.enable_covariance_weighting ? "on" : "off");
+  }
+
+  void onImu(const sensor_msgs::ImuConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (done_) return;
+    if (!init_->addImu(ros_adapter::fromRos(*msg)))
+      NODELET_WARN_THROTTLE(2.0, "IMU reading at %.3f rejected (out of order, duplicate or not finite)",
+                            msg->header.stamp.toSec());
+    // A frame is waiting for the IMU to reach the window plus the search range.
+    if (pending_ && !init_->imu().empty() && init_->imu().back().t >= pending_until_) attempt();
+  }
+
+  void onFeatures(const FeatureFrame::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (done_) return;
+    init_->addFrame(ros_adapter::fromFeatureFrame(*msg));
+    if (!init_->windowFull()) return;
+    const double margin = (options_.enable_td_search ? options_.td_search.range + options_.td_search.coarse_step
+                                                     : std::abs(options_.td_initial)) + 0.03;
+    pending_until_ = init_->window().back().stamp + margin;
+    pending_ = true;
+    if (!init_->imu().empty() && init_->imu().back().t >= pending_until_) attempt();
+  }
+
+  void attempt() {
+    pending_ = false;
+    InitialState st;
+    std::string why;
+    InitializerDiagnostics d;
+    if (!init_->tryInitialize(&st, &why, &d)) {
+      NODELET_INFO_THROTTLE(2.0, "not initialised yet: %s", why.c_str());
+      return;
+    }
+    std_msgs::Header h;
+    h.stamp.fromSec(st.stamps.back());
+    h.frame_id = "world";
+    state_pub_.publish(InitialStateMsg::ConstPtr(ros_adapter::toInitialStateMsg(st, h)));
+    done_ = true;
+    NODELET_INFO("initialised at %.3f: td %+.1f ms, scale %.3f, |v| %.2f m/s, %zu landmarks (%.1f ms)",
+                 st.stamps.back(), 1e3 * st.td, st.scale, st.states.back().v_w_b.norm(), st.p_w_f.size(),
+                 d.ms_total);
+  }
+
+  void onReset(const std_msgs::BoolConstPtr& msg) {
+    if (!msg->data) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    init_->reset();
+    done_ = false;
+    pending_ = false;
+    NODELET_INFO("reset requested: initialising again");
+  }
+
+  InitializerOptions options_;
+  std::unique_ptr<Initializer> init_;
+  std::mutex mutex_;
+  bool done_ = false;
+  bool pending_ = false;
+  double pending_until_ = 0.0;
+  ros::Publisher state_pub_;
+  ros::Subscriber imu_sub_, feature_sub_, reset_sub_;
+};
+
+}  // namespace td_vio
+
+PLUGINLIB_EXPORT_CLASS(td_vio::InitializerNodelet, nodelet::Nodelet)
