@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+
+#include "td_vio/math/so3.h"
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -14,7 +16,7 @@ using Eigen::Vector3d;
 InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t frames, double td,
                                      const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c, double g_norm) {
   return [gt = std::move(gt), frames, td, R_b_c, p_b_c, g_norm](const std::vector<TrackedFrame>& buffered,
-                                                                 const ImuBuffer&, InitialState* out,
+                                                                 const ImuBuffer& imu, InitialState* out,
                                                                  std::string* why) {
     if (buffered.size() < frames) {
       *why = "collecting frames";
@@ -34,6 +36,32 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
       }
       init.stamps.push_back(buffered[k].stamp);
       init.states.push_back(x);
+    }
+    // Ground truth without biases (e.g. a TUM file): the gyroscope bias from
+    // the ground-truth rotations, as an initialiser would find it (two
+    // Gauss-Newton passes on Log(gamma(bg)^-1 R_k^T R_k+1) = 0).
+    bool has_bias = false;
+    for (const NavState& x : init.states) has_bias |= x.bg.norm() > 0.0 || x.ba.norm() > 0.0;
+    if (!has_bias) {
+      Vector3d bg = Vector3d::Zero();
+      for (int pass = 0; pass < 2; ++pass) {
+        Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+        Vector3d g = Vector3d::Zero();
+        for (size_t k = 0; k + 1 < init.states.size(); ++k) {
+          if (imu.empty() || imu.front().t > init.stamps[k] || imu.back().t < init.stamps[k + 1]) continue;
+          const std::vector<ImuSample> s = imu.between(init.stamps[k], init.stamps[k + 1]);
+          Preintegration pre(s.front(), Vector3d::Zero(), bg, ImuNoise());
+          for (size_t i = 1; i < s.size(); ++i) pre.push(s[i]);
+          const Eigen::Quaterniond q_ij = init.states[k].q_w_b.conjugate() * init.states[k + 1].q_w_b;
+          const Vector3d r = math::logQuat(pre.delta().gamma.conjugate() * q_ij);
+          const Eigen::Matrix3d J = pre.delta().J_bias.block<3, 3>(kTheta, 3);
+          H += J.transpose() * J;
+          g += J.transpose() * r;
+        }
+        if (H.determinant() <= 0.0) break;
+        bg += H.ldlt().solve(g);
+      }
+      for (NavState& x : init.states) x.bg = bg;
     }
     *out = init;
     return true;

@@ -30,6 +30,10 @@ RunResult run(const std::string& name, bool estimate_td) {
   Pipeline pipeline(yaml);
   EstimatorOptions o = pipeline.estimator().options();
   EXPECT_TRUE(o.estimate_td);
+  // Deterministic: iteration limit only, one thread.
+  o.max_solver_time = 1e6;
+  o.num_threads = 1;
+  pipeline.setEstimatorOptions(o);
   const auto gt = readEurocGroundTruthCsv(dir + "/mav0/state_groundtruth_estimate0/data.csv");
   // Ground-truth start after take-off, with the configured td (0): the
   // estimator has to find the offset itself.
