@@ -45,9 +45,9 @@ TEST(Initializer, SimulatedFlightInitialisesForEveryOffset) {
     EXPECT_TRUE(initSucceeded(r.error, rec.td_true))
         << "scale " << r.error.scale << " gravity " << r.error.gravity_deg << " v " << r.error.velocity
         << " td " << r.error.td;
-    // In flight from the first frame: the first full window (11 frames at 10
-    // Hz, plus up to 0.2 s while the IMU covers the offset search) suffices.
-    EXPECT_LT(r.t_init - rec.frames.front().stamp, 1.5);
+    // In flight from the first frame: the first full window (11 frames 0.2 s
+    // apart, plus up to 0.2 s while the IMU covers the offset search) suffices.
+    EXPECT_LT(r.t_init - rec.frames.front().stamp, 2.5);
     const InitialState& s = r.state;
     ASSERT_EQ(s.states.size(), 11u);
     ASSERT_EQ(s.stamps.size(), 11u);
@@ -153,7 +153,7 @@ TEST(Initializer, RefusesWithTooFewFeaturesAndResets) {
   InitializerOptions opt = InitializerOptions::load(rec.config);
   Initializer init(opt);
   size_t i = 0;
-  for (size_t n = 0; n < 15; ++n) {
+  for (size_t n = 0; n < 30; ++n) {  // 3 s at 10 Hz: 11 frames 0.2 s apart and more
     TrackedFrame f = rec.frames[n];
     f.ids.resize(10), f.xy.resize(10), f.uv.resize(10), f.velocity.resize(10), f.track_len.resize(10);
     while (i < rec.imu.size() && rec.imu[i].t <= f.stamp + 0.3) init.addImu(rec.imu[i++]);
@@ -175,9 +175,9 @@ TEST(Initializer, RefusesWithTooFewFeaturesAndResets) {
 TEST(Initializer, TrackerRestartEmptiesTheWindow) {
   const InitRecording& rec = flight();
   Initializer init(InitializerOptions::load(rec.config));
-  for (size_t n = 0; n < 5; ++n) init.addFrame(rec.frames[n]);
+  for (size_t n = 0; n < 10; n += 2) init.addFrame(rec.frames[n]);  // 0.2 s apart: all kept
   EXPECT_EQ(init.windowSize(), 5u);
-  TrackedFrame f = rec.frames[5];
+  TrackedFrame f = rec.frames[10];
   f.restart = true;
   init.addFrame(f);
   EXPECT_EQ(init.windowSize(), 1u);

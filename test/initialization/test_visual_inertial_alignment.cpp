@@ -147,6 +147,7 @@ TEST(Alignment, CovarianceWeightingBeatsPlainL2OnUnevenIntervals) {
       AlignmentOptions o;
       o.covariance_weighting = weighted;
       o.model_visual_noise = false;  // the noise is the IMU's alone here
+      o.estimate_acc_bias = false;   // the paper's unknowns only
       o.max_g_norm_error = 1e9;
       AlignmentResult r;
       std::string why;

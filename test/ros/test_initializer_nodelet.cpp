@@ -68,7 +68,7 @@ TEST(InitializerNodelet, InitialisesWithTheOffsetAndAgainAfterReset) {
            sub.getNumPublishers() > 0;
   }, 20.0));
 
-  // Plays [t0, t1) of the image clock at about twice real time, IMU first.
+  // Plays the image clock up to `until` in real time, IMU first.
   size_t next_imu = 0, next_frame = 0;
   auto play = [&](double until, const std::function<bool()>& stop) {
     while (next_frame < s.frames.size() && s.frames[next_frame].stamp < until && !stop()) {
@@ -79,7 +79,7 @@ TEST(InitializerNodelet, InitialisesWithTheOffsetAndAgainAfterReset) {
       h.stamp.fromSec(f.stamp);
       h.frame_id = "cam0";
       frame_pub.publish(FeatureFrame::ConstPtr(ros_adapter::toFeatureFrame(f, h)));
-      ros::WallDuration(0.025).sleep();
+      ros::WallDuration(0.05).sleep();  // real time (20 Hz features)
     }
   };
   auto count = [&] {
