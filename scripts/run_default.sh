@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Sets td_vio up and runs its main job on the default dataset shipped in
-# test/data (real EuRoC V1_01_easy IMU and ground truth), printing the result.
-# Until the estimator exists, the main job is the IMU core replay: it says so.
+# Sets td_vio up and runs its main job on the default dataset: a 20 s EuRoC
+# V1_01-like flight rendered by td_vio's simulator with a +60 ms camera-IMU
+# time offset (generated on first use into output/default/), processed by the
+# offline runner from images, and compared with ground truth.
 #
 #   bash scripts/run_default.sh [output folder, default ./output/default]
 set -euo pipefail
@@ -9,11 +10,16 @@ set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 OUT="${1:-$REPO/output/default}"
+SIM="$OUT/sim_ci_v1_01_gs_tdp060"
 
 bash "$REPO/scripts/setup.sh"
 mkdir -p "$OUT"
-"$REPO/.ws/devel/lib/td_vio/td_vio_imu_replay" \
-  --config "$REPO/config/euroc/euroc_config.yaml" \
-  --imu "$REPO/test/data/euroc_v1_01/imu0.csv" \
-  --gt "$REPO/test/data/euroc_v1_01/state_groundtruth.csv" \
-  --out "$OUT"
+if [ ! -f "$SIM/sim.bag" ]; then
+  echo "td_vio: rendering the default dataset (20 s, +60 ms offset) into $SIM"
+  /usr/bin/python3 "$REPO/scripts/td_vio_simulate" --scenario "$REPO/config/sim/ci_v1_01_gs_tdp060.yaml" \
+    --seed 0 --out "$SIM" --quiet
+fi
+echo "td_vio: running tracker + estimator on $SIM/sim.bag"
+echo "        (initialised from ground truth; the estimator finds the 60 ms offset itself)"
+"$REPO/.ws/devel/lib/td_vio/td_vio_run" --config "$SIM/vins_config.yaml" --bag "$SIM/sim.bag" \
+  --out "$OUT/result" --gt "$SIM/mav0/state_groundtruth_estimate0/data.csv"
