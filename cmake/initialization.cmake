@@ -21,10 +21,16 @@ add_library(td_vio_initialization_nodelets src/ros/initializer_nodelet.cpp)
 target_link_libraries(td_vio_initialization_nodelets td_vio_initialization_ros)
 add_dependencies(td_vio_initialization_nodelets ${PROJECT_NAME}_generate_messages_cpp)
 
+add_executable(td_vio_bench_initializer src/benchmark/initializer_benchmark.cpp)
+target_link_libraries(td_vio_bench_initializer td_vio_initialization_ros)
+target_compile_definitions(td_vio_bench_initializer PRIVATE
+  TD_VIO_DEFAULT_BAG="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data/euroc_imu_april/april_c+60.bag"
+  TD_VIO_DEFAULT_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/config/euroc/euroc_config.yaml")
+
 install(TARGETS td_vio_initialization td_vio_initialization_ros td_vio_initialization_nodelets
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
-install(TARGETS td_vio_initialization_table
+install(TARGETS td_vio_initialization_table td_vio_bench_initializer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES nodelet_plugins_initialization.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 

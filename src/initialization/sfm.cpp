@@ -227,7 +227,8 @@ bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmRes
   }
 
   // Bundle adjustment, twice: the second pass without the points the first
-  // one shows beyond max_reprojection_px (outliers the tracker let through).
+  // one shows beyond max_reprojection_px (outliers the tracker let through);
+  // skipped when there are none and the first pass converged.
   std::vector<Eigen::Vector3d> qv(K);  // angle-axis of R_c_w
   for (int k = 0; k < K; ++k) {
     const Eigen::AngleAxisd aa(poses[k].q);
@@ -238,17 +239,21 @@ bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmRes
     return a < 1e-12 ? Eigen::Quaterniond::Identity()
                      : Eigen::Quaterniond(Eigen::AngleAxisd(a, qv[k] / a));
   };
+  bool first_pass_converged = false;
   for (int pass = 0; pass < 2; ++pass) {
     if (pass == 1) {
+      int dropped = 0;
       for (auto& kv : tracks) {
         Track& tr = kv.second;
         if (!tr.triangulated) continue;
         for (const auto& o : tr.obs) {
           const Eigen::Vector3d pc = rotation(o.first) * tr.p + poses[o.first].t;
-          if (pc.z() < 1e-3 || opt.focal * (pc.head<2>() / pc.z() - o.second).norm() > opt.max_reprojection_px)
-            tr.triangulated = false;
+          if (tr.triangulated && (pc.z() < 1e-3 || opt.focal * (pc.head<2>() / pc.z() - o.second).norm() >
+                                                       opt.max_reprojection_px))
+            tr.triangulated = false, ++dropped;
         }
       }
+      if (dropped == 0 && first_pass_converged) break;  // nothing to re-solve
     }
     ceres::Problem problem;
     for (int k = 0; k < K; ++k) {
@@ -283,6 +288,7 @@ bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmRes
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     if (summary.termination_type == ceres::FAILURE) return fail("bundle adjustment failed");
+    first_pass_converged = summary.termination_type == ceres::CONVERGENCE;
   }
   for (int k = 0; k < K; ++k) poses[k].q = rotation(k).normalized();
 

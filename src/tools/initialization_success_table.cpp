@@ -5,12 +5,13 @@
 // with the weighting off, and with the search off, and prints the success rate
 // (scale < 5 %, gravity < 1 deg, velocity < 0.1 m/s, td within 10 ms) by td.
 //
-//   td_vio_initialization_table [-v] <sim folder>...
+//   td_vio_initialization_table [-v] [--no-acc-bias] [--spacing S] <sim folder>...
 
 #include "td_vio/initialization/evaluation.h"
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -18,10 +19,13 @@
 using namespace td_vio;
 
 int main(int argc, char** argv) {
-  bool verbose = false;
+  bool verbose = false, acc_bias = true;
+  double spacing = -1.0;
   std::vector<std::string> dirs;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-v")) verbose = true;
+    else if (!std::strcmp(argv[i], "--no-acc-bias")) acc_bias = false;
+    else if (!std::strcmp(argv[i], "--spacing") && i + 1 < argc) spacing = std::atof(argv[++i]);
     else dirs.push_back(argv[i]);
   }
   if (dirs.empty()) {
@@ -45,6 +49,8 @@ int main(int argc, char** argv) {
     }
     InitializerOptions opt = InitializerOptions::load(base.config);
     opt.td_initial = 0.0;
+    opt.estimate_acc_bias = acc_bias;
+    if (spacing >= 0.0) opt.min_frame_interval = spacing;
     for (size_t t = 0; t < tds.size(); ++t) {
       const InitRecording rec = withExtraTimeOffset(base, tds[t] - base.td_true);
       ++total[t];
