@@ -18,7 +18,7 @@ endif()
 
 # Pipeline (tracker -> initialiser -> estimator), ROS-free.
 add_library(td_vio_pipeline src/pipeline/pipeline.cpp)
-target_link_libraries(td_vio_pipeline PUBLIC td_vio_estimator)
+target_link_libraries(td_vio_pipeline PUBLIC td_vio_estimator td_vio_initialization)
 install(TARGETS td_vio_pipeline
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})

@@ -23,6 +23,23 @@ using Eigen::Vector3d;
 
 namespace {
 
+// Prior on the td entry of a frame block.
+class FrameTdPrior : public ceres::SizedCostFunction<1, 11> {
+ public:
+  FrameTdPrior(double mean, double sigma) : mean_(mean), w_(1.0 / sigma) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    r[0] = w_ * (p[0][kFrameTd] - mean_);
+    if (J && J[0]) {
+      std::fill(J[0], J[0] + 11, 0.0);
+      J[0][kFrameTd] = w_;
+    }
+    return true;
+  }
+
+ private:
+  double mean_, w_;
+};
+
 double nowMs() {
   return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -396,8 +413,17 @@ void Estimator::marginalizeOldest() {
   // The oldest frame's own observations are dropped, not marginalised. With
   // world-point landmarks, marginalising a landmark with all its observations
   // and then using the same observations again would count each of them
-  // twice (VINS-Mono's inverse depths re-anchor instead); the landmarks stay
-  // in the window with their other observations.
+  // twice (VINS-Mono's inverse depths re-anchor instead), and holding the
+  // landmarks fixed makes the prior overconfident (both diverge on the real
+  // calibration bags); the landmarks stay in the window with their other
+  // observations. What those observations said about the time offset is kept
+  // as a prior of td_anchor_sigma on the next frame's td: without it only the
+  // window's own images hold the offset, and a featureless gap lets the
+  // whole window's td drift together.
+  if (opt_.estimate_td && window_.size() > 1) {
+    Frame* f1 = window_[1].get();
+    m->addFactor(std::make_unique<FrameTdPrior>(f1->td(), opt_.td_anchor_sigma), nullptr, {f1->x}, {});
+  }
   if (m->marginalize()) {
     prior_ = m;
   } else {

@@ -68,6 +68,36 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
   };
 }
 
+InitializerFn visualInertialInitializer(const InitializerOptions& options) {
+  auto init = std::make_shared<Initializer>(options);
+  auto fed_frames = std::make_shared<double>(-1e300);
+  auto fed_imu = std::make_shared<double>(-1e300);
+  return [init, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
+                                     InitialState* out, std::string* why) {
+    for (const ImuSample& s : imu.samples())
+      if (s.t > *fed_imu) {
+        init->addImu(s);
+        *fed_imu = s.t;
+      }
+    bool added = false;
+    for (const TrackedFrame& f : frames)
+      if (f.stamp > *fed_frames) {
+        init->addFrame(f);
+        *fed_frames = f.stamp;
+        added = true;
+      }
+    if (!added || !init->windowFull()) {
+      *why = "collecting frames";
+      return false;
+    }
+    if (init->tryInitialize(out, why)) {
+      init->reset();
+      return true;
+    }
+    return false;
+  };
+}
+
 Pipeline::Pipeline(const std::string& config_path) {
   tracker_ = std::make_unique<FeatureTracker>(TrackerOptions::load(config_path), loadCamera(config_path));
   estimator_ = std::make_unique<Estimator>(EstimatorOptions::load(config_path));

@@ -3,7 +3,7 @@
 // deterministically (solver iteration limit only, one thread), no ROS master.
 //
 //   td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir>
-//              [--gt <tum | EuRoC state_groundtruth csv>] [--init ground-truth]
+//              [--gt <tum | EuRoC state_groundtruth csv>] [--init initializer|ground-truth]
 //              [--features] [--td-mode per-frame|single|off] [--realtime]
 //
 // Inputs: imu_topic and image_topic from the YAML, or (with --features, or
@@ -39,7 +39,7 @@ int usage(const std::string& why) {
   std::fprintf(stderr,
                "td_vio_run: %s\n"
                "usage: td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir> [--gt <tum|csv>]\n"
-               "                  [--init ground-truth] [--features] [--td-mode per-frame|single|off] [--realtime]\n",
+               "                  [--init initializer|ground-truth] [--features] [--td-mode per-frame|single|off] [--realtime]\n",
                why.c_str());
   return 2;
 }
@@ -84,13 +84,13 @@ int main(int argc, char** argv) {
     std::vector<GroundTruthState> gt;
     if (args.count("gt"))
       gt = endsWith(args["gt"], ".csv") ? readEurocGroundTruthCsv(args["gt"]) : readTumTrajectory(args["gt"]);
-    const std::string init = args.count("init") ? args["init"] : "ground-truth";
-    if (init != "ground-truth") return usage("--init: only 'ground-truth' is available in this build");
-    if (gt.empty()) return usage("--init ground-truth needs --gt");
+    const std::string init = args.count("init") ? args["init"] : "initializer";
+    if (init != "ground-truth" && init != "initializer") return usage("--init must be initializer or ground-truth");
+    if (init == "ground-truth" && gt.empty()) return usage("--init ground-truth needs --gt");
 
     rosbag::Bag bag;
     bag.open(args["bag"], rosbag::bagmode::Read);
-    {
+    if (!gt.empty()) {
       // Ground truth in a frame that is not gravity-aligned (e.g. a calibration
       // target's) is rotated so that z is up: gravity is the mean of R_w_b * acc
       // over the sequence, where the true accelerations average out.
@@ -124,7 +124,13 @@ int main(int argc, char** argv) {
     pipeline.setEstimatorOptions(eo);
     // The configured td plus half the rolling-shutter readout: the middle row.
     const double td0 = eo.td + (eo.rolling_shutter ? 0.5 * eo.rolling_shutter_tr : 0.0);
-    pipeline.setInitializer(groundTruthInitializer(gt, eo.num_keyframes + eo.num_recent, td0, eo.R_b_c, eo.p_b_c, eo.g_norm));
+    if (init == "ground-truth") {
+      pipeline.setInitializer(groundTruthInitializer(gt, eo.num_keyframes + eo.num_recent, td0, eo.R_b_c, eo.p_b_c, eo.g_norm));
+    } else {
+      InitializerOptions io = InitializerOptions::load(config);
+      io.td_initial = td0;
+      pipeline.setInitializer(visualInertialInitializer(io));
+    }
 
     const std::string feature_topic = "/feature_tracker/feature";
     bool use_features = args.count("features") > 0;

@@ -20,7 +20,7 @@ struct RunResult {
   double solve_p50 = NAN;
 };
 
-RunResult run(const std::string& name, bool estimate_td) {
+RunResult run(const std::string& name, bool estimate_td, bool use_initializer = false) {
   const std::string dir = std::string(TD_VIO_SIM_DATA) + "/" + name;
   const std::string yaml = dir + "/vins_config.yaml";
   if (!std::ifstream(yaml)) {
@@ -37,7 +37,11 @@ RunResult run(const std::string& name, bool estimate_td) {
   const auto gt = readEurocGroundTruthCsv(dir + "/mav0/state_groundtruth_estimate0/data.csv");
   // Ground-truth start after take-off, with the configured td (0): the
   // estimator has to find the offset itself.
-  pipeline.setInitializer(groundTruthInitializer(gt, 11, 0.0, o.R_b_c, o.p_b_c, o.g_norm));
+  if (use_initializer) {
+    pipeline.setInitializer(visualInertialInitializer(InitializerOptions::load(yaml)));
+  } else {
+    pipeline.setInitializer(groundTruthInitializer(gt, 11, 0.0, o.R_b_c, o.p_b_c, o.g_norm));
+  }
   if (!estimate_td) {
     EstimatorOptions off = o;
     off.estimate_td = false;
@@ -65,7 +69,8 @@ RunResult run(const std::string& name, bool estimate_td) {
     const double t = e.stamp_ns * 1e-9;
     while (next_imu < imu.size() && imu[next_imu].t < t + 0.4) pipeline.addImu(imu[next_imu++]);
     // Ground-truth initialisation needs motion: start 6 s in (after take-off).
-    if (t < t_start + 6.0 && !pipeline.estimator().initialized()) continue;
+    // The initialiser gets everything and waits for motion itself.
+    if (!use_initializer && t < t_start + 6.0 && !pipeline.estimator().initialized()) continue;
     pipeline.addImage(cv::imread(e.path, cv::IMREAD_GRAYSCALE), t);
     for (const auto& o2 : pipeline.poll()) outs.push_back(o2);
   }
@@ -130,6 +135,16 @@ TEST(Pipeline, SimulatedFlightWithoutOffset) {
 TEST(Pipeline, SimulatedFlightWith60msOffset) {
   const RunResult r = run("ci_v1_01_gs_tdp060", true);
   EXPECT_GT(r.estimated, 100);
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_LT(r.ate, 0.10);
+  EXPECT_LT(r.td_rms_after_10s, 0.005);
+}
+
+// The whole chain: the paper's initialiser finds scale, gravity and the 60 ms
+// offset after take-off, then the estimator runs on.
+TEST(Pipeline, SimulatedFlightWithInitializer) {
+  const RunResult r = run("ci_v1_01_gs_tdp060", true, true);
+  EXPECT_GT(r.estimated, 80);
   EXPECT_EQ(r.resets, 0);
   EXPECT_LT(r.ate, 0.10);
   EXPECT_LT(r.td_rms_after_10s, 0.005);

@@ -1,6 +1,8 @@
 // Regression test of td_vio_run on the real EuRoC calibration bags (real IMU,
 // real AprilGrid detections as VINS-Mono features): ATE against the PnP
-// ground truth and the time offset, with and without a 60 ms shift.
+// ground truth and the time offset, with and without a 60 ms shift. The
+// estimator starts from the ground-truth pose (td 0, gyroscope bias fitted),
+// so that this test follows the estimator alone.
 #include "td_vio/io/euroc_csv.h"
 
 #include <gtest/gtest.h>
@@ -30,7 +32,7 @@ double percentile(std::vector<double> v, double p) {
 Result run(const std::string& bag, double true_td) {
   const std::string out = ::testing::TempDir() + "td_vio_run_" + std::to_string(static_cast<int>(1e3 * true_td));
   const std::string cmd = std::string(TD_VIO_RUN) + " --config " TD_VIO_SOURCE_DIR "/config/euroc/euroc_config_td.yaml --bag " +
-                          kData + "/" + bag + " --out " + out + " --gt " + kData + "/gt.tum 2>/dev/null";
+                          kData + "/" + bag + " --out " + out + " --gt " + kData + "/gt.tum --init ground-truth 2>/dev/null";
   Result r;
   if (std::system(cmd.c_str()) != 0) {
     ADD_FAILURE() << "td_vio_run failed: " << cmd;
@@ -87,7 +89,7 @@ TEST(RunnerRealData, AprilBagsWithAndWithoutOffset) {
   const Result c0 = run("april_c0.bag", 0.0);
   const Result c60 = run("april_c+60.bag", 0.060);
   // The run is deterministic (iteration limit, one thread); measured on the
-  // reference machine: 0.087 m and 0.105 m, td errors median 0.8 ms, p95 4 ms.
+  // reference machine: 0.096 m and 0.110 m, td errors median ~1 ms, p95 ~4 ms.
   // The bounds leave ~30 % for floating-point differences across machines.
   EXPECT_GT(c0.poses, 1300u);  // the 1.1 s without features is survived without a reset
   EXPECT_GT(c60.poses, 1300u);

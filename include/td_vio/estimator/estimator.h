@@ -30,6 +30,7 @@ struct EstimatorOptions {
   bool estimate_td = true;
   bool single_td = false;     // one td shared by the window (the paper's "Ours-fix")
   double sigma_o = 0.005;     // td random walk [s/sqrt(s)]
+  double td_anchor_sigma = 0.02;   // prior left on td by a keyframe leaving the window [s]
   double td = 0.0;            // initial td when the initialiser gives none [s]
   bool rolling_shutter = false;
   double rolling_shutter_tr = 0.0;  // readout time: the middle row is tr/2 after the first

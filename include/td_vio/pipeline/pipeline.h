@@ -4,6 +4,7 @@
 
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/frontend/feature_tracker.h"
+#include "td_vio/initialization/initializer.h"
 #include "td_vio/io/euroc_csv.h"
 
 #include <cmath>
@@ -34,6 +35,10 @@ struct AteResult {
   int matched = 0;
 };
 AteResult absoluteTrajectoryError(const std::vector<EstimatorOutput>& outputs, const std::vector<GroundTruthState>& gt);
+
+// The paper's initialiser (SfM, time-offset search, uncertainty-aware
+// alignment) fed incrementally with the pipeline's frames and IMU.
+InitializerFn visualInertialInitializer(const InitializerOptions& options);
 
 struct PipelineStats {
   int frames_in = 0;
