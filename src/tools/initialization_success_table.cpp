@@ -5,10 +5,11 @@
 // with the weighting off, and with the search off, and prints the success rate
 // (scale < 5 %, gravity < 1 deg, velocity < 0.1 m/s, td within 10 ms) by td.
 //
-//   td_vio_initialization_table [-v] [--no-acc-bias] [--spacing S] <sim folder>...
+//   td_vio_initialization_table [-v] [--no-acc-bias] [--spacing S] [--max-scale-sigma F] <sim folder>...
 
 #include "td_vio/initialization/evaluation.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -20,12 +21,13 @@ using namespace td_vio;
 
 int main(int argc, char** argv) {
   bool verbose = false, acc_bias = true;
-  double spacing = -1.0;
+  double spacing = -1.0, max_scale_sigma = -1.0;
   std::vector<std::string> dirs;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-v")) verbose = true;
     else if (!std::strcmp(argv[i], "--no-acc-bias")) acc_bias = false;
     else if (!std::strcmp(argv[i], "--spacing") && i + 1 < argc) spacing = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--max-scale-sigma") && i + 1 < argc) max_scale_sigma = std::atof(argv[++i]);
     else dirs.push_back(argv[i]);
   }
   if (dirs.empty()) {
@@ -38,7 +40,7 @@ int main(int argc, char** argv) {
                                  "weighted, no td search", "IMU covariance only + td search"};
   int success[kMethods][5] = {}, total[5] = {};
   double ms_sum = 0.0, ms_max = 0.0, t_init_sum = 0.0;
-  int ms_n = 0, n_init = 0;
+  int ms_n = 0, n_init = 0, stationary_starts = 0, stationary_runs = 0, stationary_wrong = 0;
   for (const auto& dir : dirs) {
     InitRecording base;
     try {
@@ -47,21 +49,33 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: %s\n", dir.c_str(), e.what());
       return 1;
     }
+    // A start whose clip never moves (ground-truth speed below 5 cm/s) has
+    // nothing to initialise from: it is reported apart, and only counts as
+    // correct when every method refuses.
+    double max_speed = 0.0;
+    for (const auto& g : base.gt) max_speed = std::max(max_speed, g.x.v_w_b.norm());
+    const bool stationary = max_speed < 0.05;
     InitializerOptions opt = InitializerOptions::load(base.config);
     opt.td_initial = 0.0;
     opt.estimate_acc_bias = acc_bias;
     if (spacing >= 0.0) opt.min_frame_interval = spacing;
+    if (max_scale_sigma >= 0.0) opt.max_scale_sigma = max_scale_sigma;
     for (size_t t = 0; t < tds.size(); ++t) {
       const InitRecording rec = withExtraTimeOffset(base, tds[t] - base.td_true);
-      ++total[t];
+      if (!stationary) ++total[t];
       for (int m = 0; m < kMethods; ++m) {
         InitializerOptions o = opt;
         o.model_visual_noise = (m != 3);
         o.enable_covariance_weighting = (m != 1);
         o.enable_td_search = (m != 2);
         const ReplayOutcome r = replayInitializer(rec, o);
-        const bool ok = r.initialised && initSucceeded(r.error, rec.td_true);
-        success[m][t] += ok;
+        const bool ok = stationary ? !r.initialised : r.initialised && initSucceeded(r.error, rec.td_true);
+        if (stationary) {
+          stationary_wrong += !ok;
+          ++stationary_runs;
+        } else {
+          success[m][t] += ok;
+        }
         if (m == 0) {
           if (r.ms_max > 0) ms_sum += r.ms_mean, ms_max = std::max(ms_max, r.ms_max), ++ms_n;
           if (r.initialised) t_init_sum += r.t_init - rec.frames.front().stamp, ++n_init;
@@ -74,10 +88,13 @@ int main(int argc, char** argv) {
                       r.initialised ? "" : r.last_why_not.c_str());
       }
     }
+    stationary_starts += stationary;
     std::fflush(stdout);
   }
-  std::printf("\nInitialiser success rate by td (%zu starts; scale < 5 %%, gravity < 1 deg, velocity < 0.1 m/s, td within 10 ms)\n\n",
-              dirs.size());
+  std::printf("\nInitialiser success rate by td (%zu starts in motion; scale < 5 %%, gravity < 1 deg, velocity < 0.1 m/s, td within 10 ms)\n",
+              dirs.size() - stationary_starts);
+  std::printf("%d start(s) never move (ground-truth speed < 5 cm/s): initialised wrongly in %d of %d runs (refusing is right)\n\n",
+              stationary_starts, stationary_wrong, stationary_runs);
   std::printf("| method | td 0 | +60 ms | +120 ms | -120 ms | +180 ms |\n|---|---|---|---|---|---|\n");
   for (int m = 0; m < kMethods; ++m) {
     std::printf("| %s |", names[m]);

@@ -37,7 +37,7 @@ struct InitializerOptions {
   double td_initial = 0.0;             // [s] used when the search is off
   bool enable_covariance_weighting = true;
   bool model_visual_noise = true;      // see AlignmentOptions::model_visual_noise
-  bool estimate_acc_bias = true;       // see AlignmentOptions::estimate_acc_bias
+  bool estimate_acc_bias = false;      // see AlignmentOptions::estimate_acc_bias
   // Refused (and retried on later frames) when the alignment's relative scale
   // standard deviation exceeds this: too little acceleration for the scale.
   double max_scale_sigma = 0.02;

@@ -32,8 +32,10 @@ struct AlignmentOptions {
   bool model_visual_noise = true;
   int visual_noise_iterations = 2;
   // With the weighting: solve the accelerometer bias in the gravity
-  // refinement too, with a zero-mean prior of acc_bias_prior [m/s^2].
-  bool estimate_acc_bias = true;
+  // refinement too, with a zero-mean prior of acc_bias_prior [m/s^2]. Off by
+  // default: on 1-2 s windows it trades gravity accuracy for little (see
+  // BENCHMARKS.md); the estimator refines the bias.
+  bool estimate_acc_bias = false;
   double acc_bias_prior = 0.2;
   double g_norm = 9.81;
   int refine_iterations = 4;
