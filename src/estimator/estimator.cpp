@@ -269,21 +269,6 @@ void Estimator::triangulate() {
   }
 }
 
-void Estimator::addVisualFactors(Marginalization* m, const std::set<int>& ids, Frame* dropped) {
-  const double w = opt_.focal / 1.5;
-  std::set<double*> drop_frame;
-  if (dropped) drop_frame = {dropped->x, dropped->b};
-  for (const auto& f : window_)
-    for (const auto& [id, xy] : f->obs) {
-      if (!ids.count(id)) continue;
-      Landmark& l = landmarks_[id];
-      std::set<double*> drop = drop_frame;
-      drop.insert(l.p_w_f);
-      m->addFactor(std::make_unique<ReprojectionFactor>(xy, f->prop, w), loss_.get(),
-                   {f->x, extrinsic_, l.p_w_f}, drop);
-    }
-}
-
 void Estimator::solve(EstimatorOutput* out) {
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;

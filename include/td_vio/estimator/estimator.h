@@ -123,7 +123,6 @@ class Estimator {
   void marginalizeOldest();
   void dropFrame(size_t index);
   void pruneLandmarks();
-  void addVisualFactors(Marginalization* m, const std::set<int>& ids, Frame* dropped);
   NavState stateOf(const Frame& f) const;
   double sigmaO() const;
   void fillOutput(EstimatorOutput* out) const;
