@@ -157,6 +157,26 @@ std::vector<GroundTruthState> readTumTrajectory(const std::string& path) {
   return out;
 }
 
+std::vector<SimulatedFrameTime> readSimulatorTdCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError(path + ": cannot open");
+  std::vector<SimulatedFrameTime> out;
+  std::string line;
+  size_t line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    long long frame;
+    char c1, c2, c3, c4;
+    SimulatedFrameTime f;
+    std::istringstream ss(line);
+    if (!(ss >> frame >> c1 >> f.stamp_ns >> c2 >> f.first_row_ns >> c3 >> f.mid_row_ns >> c4 >> f.td))
+      throw DataError(path + ":" + std::to_string(line_no) + ": expected 'frame,stamp_ns,t_first_row_ns,t_mid_row_ns,td_s'");
+    out.push_back(f);
+  }
+  return out;
+}
+
 bool interpolateGroundTruth(const std::vector<GroundTruthState>& gt, double t, NavState* x) {
   auto hi = std::lower_bound(gt.begin(), gt.end(), t, [](const GroundTruthState& g, double v) { return g.t < v; });
   if (hi == gt.end()) return false;

@@ -30,37 +30,6 @@ double median(std::vector<double> v) {
   return v.empty() ? NAN : v[v.size() / 2];
 }
 
-// Body pose from a TUM file, interpolated (slerp) at t.
-class TumTrajectory {
- public:
-  explicit TumTrajectory(const std::string& path) {
-    std::ifstream in(path);
-    std::string line;
-    while (std::getline(in, line)) {
-      if (line.empty() || line[0] == '#') continue;
-      std::istringstream ss(line);
-      double t, x, y, z, qx, qy, qz, qw;
-      ss >> t >> x >> y >> z >> qx >> qy >> qz >> qw;
-      t_.push_back(t);
-      p_.emplace_back(x, y, z);
-      q_.emplace_back(qw, qx, qy, qz);
-    }
-  }
-  bool empty() const { return t_.empty(); }
-  void at(double t, Vector3d* p, Quaterniond* q) const {
-    auto hi = std::lower_bound(t_.begin(), t_.end(), t);
-    const size_t i = std::min<size_t>(std::max<long>(1, hi - t_.begin()), t_.size() - 1);
-    const double s = (t - t_[i - 1]) / (t_[i] - t_[i - 1]);
-    *p = p_[i - 1] + s * (p_[i] - p_[i - 1]);
-    *q = q_[i - 1].slerp(s, q_[i]);
-  }
-
- private:
-  std::vector<double> t_;
-  std::vector<Vector3d> p_;
-  std::vector<Quaterniond> q_;
-};
-
 }  // namespace
 
 // The MAV stands still in all 95 frames: good features survive the whole clip.
@@ -115,22 +84,10 @@ TEST(FeatureTracker, SimulatedFlightSatisfiesTrueEpipolarGeometry) {
   std::shared_ptr<const CameraModel> camera = loadCamera(yaml);
   FeatureTracker tracker(TrackerOptions::load(yaml), camera);
   const auto images = readEurocImageCsv(dir + "/mav0/cam0/data.csv");
-  const TumTrajectory gt(dir + "/groundtruth.tum");
-  ASSERT_FALSE(gt.empty());
+  const auto gt = readTumTrajectory(dir + "/groundtruth.tum");
   // True capture time of each frame (global shutter: all rows at once).
   std::map<long long, double> capture;
-  {
-    std::ifstream in(dir + "/td.csv");
-    std::string line;
-    while (std::getline(in, line)) {
-      if (line.empty() || line[0] == '#') continue;
-      long long frame, stamp, first, mid;
-      double td;
-      char c;
-      std::istringstream(line) >> frame >> c >> stamp >> c >> first >> c >> mid >> c >> td;
-      capture[stamp] = first * 1e-9;
-    }
-  }
+  for (const SimulatedFrameTime& ft : readSimulatorTdCsv(dir + "/td.csv")) capture[ft.stamp_ns] = ft.first_row_ns * 1e-9;
   const YamlReader y(yaml);
   cv::Mat R = y.matrix("extrinsicRotation", 3, 3), t = y.matrix("extrinsicTranslation", 3, 1);
   Matrix3d R_b_c;
@@ -156,12 +113,11 @@ TEST(FeatureTracker, SimulatedFlightSatisfiesTrueEpipolarGeometry) {
     for (size_t k = 0; k < f.size(); ++k) final_length[f.ids[k]] = f.track_len[k];
     if (!f.publish) continue;
     ASSERT_TRUE(capture.count(e.stamp_ns));
-    Vector3d p_w_b;
-    Quaterniond q_w_b;
-    gt.at(capture[e.stamp_ns], &p_w_b, &q_w_b);
+    NavState x;
+    ASSERT_TRUE(interpolateGroundTruth(gt, capture[e.stamp_ns], &x));
     View v;
-    v.R_w_c = q_w_b.toRotationMatrix() * R_b_c;
-    v.p_w_c = p_w_b + q_w_b * p_b_c;
+    v.R_w_c = x.q_w_b.toRotationMatrix() * R_b_c;
+    v.p_w_c = x.p_w_b + x.q_w_b * p_b_c;
     for (size_t k = 0; k < f.size(); ++k) v.xy[f.ids[k]] = f.xy[k];
     counts.push_back(f.size());
     if (have_prev && (v.p_w_c - prev.p_w_c).norm() > 0.02) {

@@ -42,3 +42,16 @@ TEST(EurocCsv, BadRowsNameFileAndLine) {
   EXPECT_THROW(readEurocImuCsv(path), DataError);
   EXPECT_THROW(readEurocImuCsv("/nonexistent/imu.csv"), DataError);
 }
+
+TEST(EurocCsv, SimulatorTdCsv) {
+  const std::string path = ::testing::TempDir() + "td.csv";
+  std::ofstream(path) << "#frame,stamp_ns,t_first_row_ns,t_mid_row_ns,td_s\n"
+                         "0,1000,61000,76000,0.060\n1,51000,111000,126000,0.060\n";
+  const auto f = readSimulatorTdCsv(path);
+  ASSERT_EQ(f.size(), 2u);
+  EXPECT_EQ(f[1].stamp_ns, 51000);
+  EXPECT_EQ(f[1].mid_row_ns, 126000);
+  EXPECT_DOUBLE_EQ(f[0].td, 0.060);
+  std::ofstream(path) << "0,1000,oops\n";
+  EXPECT_THROW(readSimulatorTdCsv(path), DataError);
+}

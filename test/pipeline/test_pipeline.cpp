@@ -50,18 +50,7 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   const auto imu = readEurocImuCsv(dir + "/mav0/imu0/data.csv");
   const auto images = readEurocImageCsv(dir + "/mav0/cam0/data.csv");
   std::map<long long, double> true_td;
-  {
-    std::ifstream in(dir + "/td.csv");
-    std::string line;
-    while (std::getline(in, line)) {
-      if (line.empty() || line[0] == '#') continue;
-      long long frame, stamp, first, mid;
-      double td;
-      char c;
-      std::istringstream(line) >> frame >> c >> stamp >> c >> first >> c >> mid >> c >> td;
-      true_td[stamp] = td;
-    }
-  }
+  for (const SimulatedFrameTime& ft : readSimulatorTdCsv(dir + "/td.csv")) true_td[ft.stamp_ns] = ft.td;
   size_t next_imu = 0;
   std::vector<EstimatorOutput> outs;
   const double t_start = images.front().stamp_ns * 1e-9;
@@ -80,21 +69,10 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   RunResult r;
   r.estimated = static_cast<int>(outs.size());
   r.resets = pipeline.stats().resets;
-  // ATE: estimated body position at the corrected times against ground truth there.
-  auto gtAt = [&](double t) {
-    auto hi = std::lower_bound(gt.begin(), gt.end(), t, [](const GroundTruthState& g, double v) { return g.t < v; });
-    const auto& a = *(hi - 1);
-    const auto& b = *hi;
-    const double s = (t - a.t) / (b.t - a.t);
-    return Vector3d(a.x.p_w_b + s * (b.x.p_w_b - a.x.p_w_b));
-  };
-  Eigen::Matrix3Xd est(3, outs.size()), ref(3, outs.size());
   std::vector<double> solve;
   double td_sq = 0;
   int td_n = 0;
   for (size_t i = 0; i < outs.size(); ++i) {
-    est.col(i) = outs[i].p_w_b_corrected;
-    ref.col(i) = gtAt(outs[i].t_corrected);
     solve.push_back(outs[i].solve_ms);
     const long long ns = std::llround(outs[i].stamp * 1e9 / 1e6) * 1000000LL;
     auto it = true_td.lower_bound(ns - 1000000);
@@ -104,9 +82,8 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
     }
   }
   if (outs.size() > 10) {
-    const Eigen::Matrix4d T = Eigen::umeyama(est, ref, false);
-    const Eigen::Matrix3Xd aligned = (T.topLeftCorner<3, 3>() * est).colwise() + T.topRightCorner<3, 1>();
-    r.ate = std::sqrt((aligned - ref).colwise().squaredNorm().mean());
+    // Body positions at the corrected times against ground truth there.
+    r.ate = absoluteTrajectoryError(outs, gt).rmse;
     std::sort(solve.begin(), solve.end());
     r.solve_p50 = solve[solve.size() / 2];
   }

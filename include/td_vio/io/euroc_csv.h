@@ -41,6 +41,14 @@ std::vector<GroundTruthState> readEurocGroundTruthCsv(const std::string& path);
 // the positions; biases zero (TUM carries none).
 std::vector<GroundTruthState> readTumTrajectory(const std::string& path);
 
+// td.csv of td_vio's simulator: per frame the recorded stamp, the true
+// first-row and middle-row times, and the true td.
+struct SimulatedFrameTime {
+  long long stamp_ns = 0, first_row_ns = 0, mid_row_ns = 0;
+  double td = 0.0;
+};
+std::vector<SimulatedFrameTime> readSimulatorTdCsv(const std::string& path);
+
 // Ground-truth state at t by interpolation (linear, slerp); false outside.
 bool interpolateGroundTruth(const std::vector<GroundTruthState>& gt, double t, NavState* x);
 
