@@ -140,6 +140,11 @@ void Estimator::setWindowSizes(int num_keyframes, int num_recent) {
   opt_.num_recent = std::max(1, num_recent);
 }
 
+void Estimator::setSolverLimits(int max_num_iterations, double max_solver_time) {
+  opt_.max_num_iterations = std::max(1, max_num_iterations);
+  opt_.max_solver_time = std::max(1e-3, max_solver_time);
+}
+
 double Estimator::sigmaO() const {
   // "Single td" ties the window's offsets together: one value, as one shared
   // variable would be, without breaking the per-frame block layout.
@@ -426,8 +431,14 @@ void Estimator::pruneLandmarks() {
   std::set<int> seen;
   for (const auto& f : window_)
     for (const auto& [id, xy] : f->obs) seen.insert(id);
-  for (auto it = landmarks_.begin(); it != landmarks_.end();)
-    it = seen.count(it->first) ? std::next(it) : landmarks_.erase(it);
+  for (auto it = landmarks_.begin(); it != landmarks_.end();) {
+    if (seen.count(it->first)) {
+      ++it;
+      continue;
+    }
+    if (it->second.triangulated) retired_.emplace_back(it->first, Eigen::Map<const Vector3d>(it->second.p_w_f));
+    it = landmarks_.erase(it);
+  }
 }
 
 void Estimator::dropFrame(size_t index) {
@@ -502,6 +513,7 @@ void Estimator::fillOutput(EstimatorOutput* out) const {
 
 bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   if (!initialized_) return false;
+  retired_.clear();
   Frame* last = window_.back().get();
   if (!(t.stamp > last->stamp)) return true;  // old or repeated frame: nothing to do
   const double td = last->td();
@@ -567,6 +579,23 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   // IMU older than the window (with room for negative offsets) is not needed again.
   imu_.dropBefore(window_.front()->stamp - 0.4);
   return true;
+}
+
+std::vector<WindowFrameState> Estimator::window() const {
+  std::vector<WindowFrameState> out;
+  for (const auto& f : window_) {
+    WindowFrameState w;
+    w.stamp = f->stamp;
+    w.td = f->td();
+    w.state = stateOf(*f);
+    w.keyframe = f->keyframe;
+    w.t_corrected = f->prop->state.t;
+    w.p_w_b_corrected = f->prop->state.p_w_b;
+    w.q_w_b_corrected = f->prop->state.q_w_b;
+    w.observations = f->obs;
+    out.push_back(std::move(w));
+  }
+  return out;
 }
 
 std::map<int, Eigen::Vector3d> Estimator::landmarks() const {

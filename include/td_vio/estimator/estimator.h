@@ -73,6 +73,18 @@ struct EstimatorOutput {
   double linear_solver_ms = 0.0;
 };
 
+// One frame of the window as the outside sees it (for drawing and for a pose graph).
+struct WindowFrameState {
+  double stamp = 0.0;
+  double td = 0.0;
+  NavState state;  // at IMU time stamp
+  bool keyframe = false;
+  double t_corrected = 0.0;  // stamp + td: where the image was taken
+  Eigen::Vector3d p_w_b_corrected = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_w_b_corrected = Eigen::Quaterniond::Identity();
+  std::map<int, Eigen::Vector2d> observations;  // feature id -> normalised image point
+};
+
 class Estimator {
  public:
   explicit Estimator(const EstimatorOptions& options);
@@ -98,11 +110,19 @@ class Estimator {
   // on the next frame, growing lets the window fill.
   void setWindowSizes(int num_keyframes, int num_recent);
   void setSigmaO(double sigma_o) { opt_.sigma_o = sigma_o; }
+  // Take effect on the next frame.
+  void setEstimateTd(bool on) { opt_.estimate_td = on; }
+  void setSolverLimits(int max_num_iterations, double max_solver_time);
+  void setKeyframeParallax(double px) { opt_.keyframe_parallax = px; }
   const EstimatorOptions& options() const { return opt_; }
   const ImuBuffer& imu() const { return imu_; }
   size_t windowSize() const { return window_.size(); }
   // Landmarks currently in the window (world frame).
   std::map<int, Eigen::Vector3d> landmarks() const;
+  // Oldest first.
+  std::vector<WindowFrameState> window() const;
+  // Triangulated landmarks that left the window during the last processFrame.
+  const std::vector<std::pair<int, Eigen::Vector3d>>& retiredLandmarks() const { return retired_; }
 
  private:
   struct Frame;
@@ -141,6 +161,7 @@ class Estimator {
   std::unique_ptr<ceres::Manifold> frame_manifold_;
   std::unique_ptr<ceres::Manifold> frame_manifold_fixed_td_;
   int solve_landmarks_ = 0;
+  std::vector<std::pair<int, Eigen::Vector3d>> retired_;
 };
 
 }  // namespace td_vio
