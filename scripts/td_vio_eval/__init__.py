@@ -1,0 +1,1 @@
+"""td_vio evaluation: trajectory readers, ATE/RPE/td metrics on evo, plots and the benchmark sweep."""
