@@ -2,6 +2,7 @@
 import copy
 
 import numpy as np
+from evo.core import filters as evo_filters
 from evo.core import metrics as evo_metrics
 from evo.core.trajectory import PoseTrajectory3D
 
@@ -108,7 +109,7 @@ def rpe(est_evo, gt_evo, segment_m):
                             all_pairs=True, pairs_from_reference=True)
         try:
             m.process_data((gt_evo, est_evo))
-        except evo_metrics.MetricsException:
+        except (evo_metrics.MetricsException, evo_filters.FilterException):
             return None
         err = np.asarray(m.error)
         if len(err) == 0:
@@ -145,6 +146,7 @@ def td_errors(td_bias, truth, settle_s=5.0, match_tol=1e-3):
         "rmse_ms": float(1e3 * np.sqrt(np.mean(sel ** 2))),
         "max_abs_ms": float(1e3 * np.max(np.abs(sel))),
         "final_ms": float(1e3 * est[-1]),
+        "mean_ms": float(1e3 * np.mean(est[late] if np.any(late) else est)),
         "final_err_ms": float(1e3 * err[-1]),
         "settle_s": settle_s,
     }

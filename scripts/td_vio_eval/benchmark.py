@@ -1,0 +1,491 @@
+"""`benchmark`: td_vio's sweep over simulated and real time offsets, per-frame / single / no td.
+
+For every case (a simulator scenario, rendered once, or a real EuRoC calibration bag) and td mode
+it runs td_vio_run under /usr/bin/time -v, evaluates the output like `evaluate` does and collects
+one table (markdown, csv, json) plus per-run plots and sweep-level summary plots."""
+import argparse
+import concurrent.futures as cf
+import csv
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from . import evaluate as tev
+from . import io as tio
+from . import metrics as tm
+
+REPO = os.path.realpath(os.path.join(os.path.dirname(__file__), "..", ".."))
+RUNNER = os.path.join(REPO, ".ws", "devel", "lib", "td_vio", "td_vio_run")
+SIMULATE = os.path.join(REPO, "scripts", "td_vio_simulate")
+REAL_CONFIG = os.path.join(REPO, "config", "euroc", "euroc_config_td.yaml")
+MODES = ("per-frame", "single", "off")
+MODE_LABEL = {"per-frame": "per-frame td", "single": "single td (Ours-fix)", "off": "td off"}
+
+# (case, what it varies, true td as written in the table)
+FULL_SIM = [
+    ("v1_01_gs_td0", "V1_01, global shutter", "0"),
+    ("v1_01_gs_tdp030", "V1_01, global shutter", "+30"),
+    ("v1_01_gs_tdp060", "V1_01, global shutter", "+60"),
+    ("v1_01_gs_tdp090", "V1_01, global shutter", "+90"),
+    ("v1_01_gs_tdp120", "V1_01, global shutter", "+120"),
+    ("v1_01_gs_tdm060", "V1_01, global shutter", "-60"),
+    ("v1_01_gs_td_sin40", "V1_01, global shutter, varying", "40+-25 sin"),
+    ("v1_03_gs_td60", "V1_03, global shutter", "+60"),
+    ("v1_03_rs30_td60", "V1_03, rolling shutter 30 ms", "+60 (+15 readout)"),
+]
+SHORT_SIM = [
+    ("ci_v1_01_gs_tdp060", "V1_01 20 s, global shutter", "+60"),
+    ("ci_v1_01_gs_td_sin40", "V1_01 20 s, global shutter, varying", "40+-25 sin"),
+    ("ci_v1_03_rs30_td60", "V1_03 20 s, rolling shutter 30 ms", "+60 (+15 readout)"),
+]
+REAL = [("april_c0", "real EuRoC calibration run", "0", 0.0),
+        ("april_c+60", "real EuRoC calibration run", "+60", 0.060)]
+SHORT_REAL = ["april_c+60"]
+SHORT_MODES = ("per-frame", "single")
+
+
+def shared_data_dir():
+    env = os.environ.get("TD_VIO_SHARED_DATA")
+    return os.path.realpath(env if env else os.path.join(REPO, "..", "shared", "data"))
+
+
+class Case:
+    def __init__(self, name, what, td_label, kind, td_truth=None):
+        self.name, self.what, self.td_label, self.kind = name, what, td_label, kind
+        self.td_const = td_truth
+        self.data_dir = None  # simulator output folder once rendered / found
+
+    @property
+    def bag(self):
+        if self.kind == "real":
+            return os.path.join(shared_data_dir(), "euroc_imu_april", self.name + ".bag")
+        return os.path.join(self.data_dir, "sim.bag")
+
+    @property
+    def config(self):
+        return REAL_CONFIG if self.kind == "real" else os.path.join(self.data_dir, "vins_config.yaml")
+
+    @property
+    def gt(self):
+        if self.kind == "real":
+            return os.path.join(shared_data_dir(), "euroc_imu_april", "gt.tum")
+        return os.path.join(self.data_dir, "mav0", "state_groundtruth_estimate0", "data.csv")
+
+    @property
+    def td_truth(self):
+        return self.td_const if self.kind == "real" else os.path.join(self.data_dir, "td.csv")
+
+
+def build_cases(short, only=None):
+    sims = SHORT_SIM if short else FULL_SIM
+    reals = [r for r in REAL if (r[0] in SHORT_REAL or not short)]
+    cases = [Case(n, w, l, "sim") for n, w, l in sims] + [Case(n, w, l, "real", td) for n, w, l, td in reals]
+    if only:
+        known = {c.name: c for c in cases}
+        extra = {n: Case(n, w, l, "sim") for n, w, l in FULL_SIM + SHORT_SIM}
+        extra.update({n: Case(n, w, l, "real", td) for n, w, l, td in REAL})
+        out = []
+        for n in only:
+            if n in known:
+                out.append(known[n])
+            elif n in extra:
+                out.append(extra[n])
+            elif os.path.exists(os.path.join(REPO, "config", "sim", n + ".yaml")):
+                out.append(Case(n, "simulator scenario", "see td.csv", "sim"))
+            else:
+                raise SystemExit(f"benchmark: unknown case {n!r} (a config/sim/<name>.yaml scenario, april_c0 or april_c+60)")
+        cases = out
+    return cases
+
+
+def sim_ready(d):
+    need = ["sim.bag", "td.csv", "vins_config.yaml", os.path.join("mav0", "state_groundtruth_estimate0", "data.csv")]
+    return all(os.path.exists(os.path.join(d, f)) for f in need)
+
+
+def render(case, data_root, seed, log):
+    """Renders the scenario into data_root/<name> (via a temporary folder, so a cut-off render is
+    never taken for a finished one)."""
+    final = os.path.join(data_root, case.name)
+    tmp = final + ".partial"
+    shutil.rmtree(tmp, ignore_errors=True)
+    env = dict(os.environ, PATH="/usr/bin:/bin:" + os.environ.get("PATH", ""))
+    cmd = ["/usr/bin/python3", SIMULATE, "--scenario", os.path.join(REPO, "config", "sim", case.name + ".yaml"),
+           "--seed", str(seed), "--out", tmp, "--quiet"]
+    with open(log, "w") as f:
+        rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
+    if rc != 0 or not sim_ready(tmp):
+        raise RuntimeError(f"rendering {case.name} failed (exit {rc}, log {log})")
+    shutil.rmtree(final, ignore_errors=True)
+    os.rename(tmp, final)
+    return final
+
+
+_TIME_KEYS = {"User time (seconds)": "user_s", "System time (seconds)": "sys_s",
+              "Maximum resident set size (kbytes)": "rss_kb", "Elapsed (wall clock) time (h:mm:ss or m:ss)": "wall"}
+
+
+def parse_time_v(path):
+    out = {}
+    try:
+        with open(path) as f:
+            for line in f:
+                k, _, v = line.strip().rpartition(": ")
+                if k in _TIME_KEYS:
+                    out[_TIME_KEYS[k]] = v.strip()
+    except OSError:
+        return {}
+    res = {}
+    if "user_s" in out and "sys_s" in out:
+        res["cpu_s"] = float(out["user_s"]) + float(out["sys_s"])
+    if "rss_kb" in out:
+        res["peak_rss_mb"] = float(out["rss_kb"]) / 1024.0
+    if "wall" in out:
+        parts = [float(p) for p in out["wall"].split(":")]
+        w = 0.0
+        for p in parts:
+            w = w * 60 + p
+        res["wall_s"] = w
+    return res
+
+
+def parse_runner_log(text):
+    res = {}
+    m = re.search(r"(\d+) frames in, (\d+) estimated, (\d+) resets", text)
+    if m:
+        res["frames_in"], res["frames_estimated"], res["resets"] = (int(x) for x in m.groups())
+    m = re.search(r"data ([0-9.]+) s processed in ([0-9.]+) s \(([0-9.]+)x real time\)", text)
+    if m:
+        res["data_s"], res["process_s"], res["realtime_factor"] = (float(x) for x in m.groups())
+    m = re.search(r"final td ([-0-9.e+]+) ms", text)
+    if m:
+        res["runner_final_td_ms"] = float(m.group(1))
+    m = re.search(r"ATE \(SE\(3\)-aligned, \d+ poses\): ([0-9.e+-]+) m", text)
+    if m:
+        res["runner_ate_m"] = float(m.group(1))
+    return res
+
+
+def run_one(case, mode, run_dir, runner, extra_args):
+    """td_vio_run on one case and mode under /usr/bin/time -v; returns runner and resource facts."""
+    shutil.rmtree(run_dir, ignore_errors=True)
+    os.makedirs(run_dir)
+    cmd = ["/usr/bin/time", "-v", "-o", os.path.join(run_dir, "time.txt"), runner, "--config", case.config,
+           "--bag", case.bag, "--out", run_dir, "--gt", case.gt, "--td-mode", mode] + list(extra_args)
+    t0 = time.time()
+    with open(os.path.join(run_dir, "run.log"), "w") as f:
+        f.write("# " + " ".join(cmd[4:]) + "\n")
+        f.flush()
+        rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO)
+    res = {"exit": rc, "elapsed_s": time.time() - t0}
+    with open(os.path.join(run_dir, "run.log")) as f:
+        res.update(parse_runner_log(f.read()))
+    res.update(parse_time_v(os.path.join(run_dir, "time.txt")))
+    return res
+
+
+def evaluate_dir(case, est_file, out_dir, td_bias=None, timing=None, segments=tev.DEFAULT_SEGMENTS, settle_s=5.0):
+    return tev.evaluate_run(est_file, case.gt, td_bias_path=td_bias, timing_path=timing,
+                            td_truth=tev.parse_td_truth(case.td_truth) if td_bias else None, out_dir=out_dir,
+                            segments=segments, settle_s=settle_s, title=f"{case.name} {os.path.basename(out_dir)}")
+
+
+class Progress:
+    """One-line progress bar on stderr (a line per step when stderr is not a terminal)."""
+
+    def __init__(self, total, enabled=True):
+        self.total, self.done, self.t0 = max(total, 1), 0, time.time()
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
+
+    def _line(self, label):
+        frac = self.done / self.total
+        el = time.time() - self.t0
+        eta = el / frac - el if frac > 0 else float("nan")
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        eta_s = f"{int(eta // 60)}:{int(eta % 60):02d}" if eta == eta else "?"
+        return (f"[{bar}] {self.done}/{self.total} {int(el // 60)}:{int(el % 60):02d} elapsed, eta {eta_s}  "
+                f"{label}")
+
+    def show(self, label):
+        if not self.enabled:
+            return
+        if self.tty:
+            sys.stderr.write("\r\033[K" + self._line(label)[:150])
+        else:
+            sys.stderr.write(self._line(label) + "\n")
+        sys.stderr.flush()
+
+    def step(self, label):
+        self.done += 1
+        self.show(label)
+
+    def close(self):
+        if self.enabled and self.tty:
+            sys.stderr.write("\n")
+
+
+def _fmt(v, spec, missing="-"):
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return missing
+    return format(v, spec)
+
+
+def row_of(case, mode, ev, run, status):
+    r = {"case": case.name, "what": case.what, "td_true_ms": case.td_label, "mode": mode, "status": status}
+    if ev:
+        r.update({"ate_se3_m": ev["ate_se3"]["rmse"], "ate_sim3_m": ev["ate_sim3"]["rmse"], "scale": ev["scale"],
+                  "ate_rot_deg": ev["ate_se3"]["rot_rmse_deg"], "poses": ev["matched"],
+                  "drift_pct": ev.get("drift_pct"), "rpe_rot_deg_per_m": ev.get("rpe_rot_deg_per_m")})
+        for k, rp in ev["rpe"].items():
+            r[f"rpe{k}m_trans_m"] = rp["trans_mean"]
+            r[f"rpe{k}m_rot_deg"] = rp["rot_mean"]
+        td = ev.get("td") or {}
+        r["td_rmse_ms"] = td.get("rmse_ms")
+        r["td_mean_ms"] = td.get("mean_ms")
+        r["td_final_ms"] = td.get("final_ms")
+        t = ev.get("timing") or {}
+        r["frame_p50_ms"] = t.get("frame_p50_ms")
+        r["frame_p95_ms"] = t.get("frame_p95_ms")
+    if run:
+        for k in ("realtime_factor", "cpu_s", "peak_rss_mb", "resets", "frames_in", "frames_estimated", "wall_s"):
+            r[k] = run.get(k)
+    return r
+
+
+TABLE = [("case", "case", None), ("true td [ms]", "td_true_ms", None), ("mode", "mode", None),
+         ("ATE SE(3) [m]", "ate_se3_m", ".3f"), ("ATE Sim(3) [m]", "ate_sim3_m", ".3f"), ("scale", "scale", ".3f"),
+         ("RPE 1 m [m]", "rpe1m_trans_m", ".3f"), ("RPE 1 m [deg]", "rpe1m_rot_deg", ".2f"),
+         ("drift [%]", "drift_pct", ".2f"), ("td err [ms]", "td_rmse_ms", ".2f"), ("mean td [ms]", "td_mean_ms", ".1f"),
+         ("frame p50 [ms]", "frame_p50_ms", ".1f"), ("frame p95 [ms]", "frame_p95_ms", ".1f"),
+         ("x real time", "realtime_factor", ".1f"), ("CPU [s]", "cpu_s", ".1f"), ("peak RSS [MB]", "peak_rss_mb", ".0f"),
+         ("resets", "resets", "d")]
+
+
+def markdown_table(rows):
+    head = "| " + " | ".join(h for h, _, _ in TABLE) + " |"
+    sep = "|" + "|".join("---" if f is None else "---:" for _, _, f in TABLE) + "|"
+    lines = [head, sep]
+    for r in rows:
+        cells = []
+        for _, k, f in TABLE:
+            v = r.get(k)
+            cells.append(str(v) if f is None else _fmt(v, f))
+        if r.get("status") != "ok":
+            cells[3] = r["status"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_csv(path, rows):
+    keys = []
+    for r in rows:
+        for k in r:
+            if k not in keys:
+                keys.append(k)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in keys})
+
+
+def summary_plots(out, rows, modes):
+    """ATE per case and mode (bars), and the relative errors of the constant-offset V1_01 flights
+    against the offset (the paper's Fig. 5)."""
+    from . import plots as tp
+    plt = tp.plt
+    paths = []
+    cases = []
+    for r in rows:
+        if r["case"] not in cases:
+            cases.append(r["case"])
+    labels = [m for m in modes] + sorted({r["mode"] for r in rows} - set(modes))
+    fig, ax = plt.subplots(figsize=(max(7, 0.9 * len(cases) * max(1, len(labels)) / 2), 4))
+    w = 0.8 / max(1, len(labels))
+    for j, m in enumerate(labels):
+        vals = []
+        for c in cases:
+            v = [r.get("ate_se3_m") for r in rows if r["case"] == c and r["mode"] == m]
+            vals.append(v[0] if v and v[0] is not None else np.nan)
+        ax.bar(np.arange(len(cases)) + (j - (len(labels) - 1) / 2) * w, vals, w, label=m)
+    ax.set_xticks(np.arange(len(cases)))
+    ax.set_xticklabels(cases, rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("ATE SE(3) [m]")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("td_vio benchmark: ATE per case and td mode", fontsize=9)
+    paths.append(tp._save(fig, os.path.join(out, "summary_ate.png")))
+    const = {"v1_01_gs_tdm060": -60, "v1_01_gs_td0": 0, "v1_01_gs_tdp030": 30, "v1_01_gs_tdp060": 60,
+             "v1_01_gs_tdp090": 90, "v1_01_gs_tdp120": 120}
+    pts = [r for r in rows if r["case"] in const and r.get("rpe1m_trans_m") is not None]
+    if len({r["case"] for r in pts}) >= 2:
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+        for m in labels:
+            sel = sorted((const[r["case"]], r) for r in pts if r["mode"] == m)
+            if not sel:
+                continue
+            x = [s[0] for s in sel]
+            axes[0].plot(x, [s[1]["rpe1m_trans_m"] for s in sel], "o-", label=m)
+            axes[1].plot(x, [s[1]["rpe1m_rot_deg"] for s in sel], "o-", label=m)
+        axes[0].set_ylabel("relative translation error over 1 m [m]")
+        axes[1].set_ylabel("relative rotation error over 1 m [deg]")
+        for ax in axes:
+            ax.set_xlabel("simulated time offset [ms]")
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=8)
+        fig.suptitle("V1_01-like 60 s flights: relative errors against the time offset", fontsize=9)
+        paths.append(tp._save(fig, os.path.join(out, "summary_rpe_vs_td.png")))
+    return paths
+
+
+def find_baseline(base_dir, case):
+    for cand in (os.path.join(base_dir, case.name, "vins_result_no_loop.csv"), os.path.join(base_dir, case.name + ".csv")):
+        if os.path.exists(cand):
+            return cand
+    return None
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="benchmark", description=(
+        "td_vio's sweep: simulated flights with time offsets 0/+30/+60/+90/+120/-60 ms, a varying one and "
+        "rolling vs global shutter, and the real EuRoC calibration bags at 0 and +60 ms, each with per-frame, "
+        "single and no td estimation. Prints one table and writes it (markdown, csv) with plots."))
+    ap.add_argument("--short", action="store_true", help="CI variant: 20 s ci_* flights and april_c+60, per-frame and single td")
+    ap.add_argument("--out", help="results folder (default output/benchmark, output/benchmark_short with --short)")
+    ap.add_argument("--data", help="where simulated datasets are rendered (default <out>/data)")
+    ap.add_argument("--sim-cache", action="append", default=[],
+                    help="folder with already rendered <scenario>/ datasets (same seed) to use instead of rendering; repeatable")
+    ap.add_argument("--cases", help="comma-separated subset of cases (scenario names, april_c0, april_c+60)")
+    ap.add_argument("--modes", help="comma-separated td modes (per-frame,single,off)")
+    ap.add_argument("--baseline", help="folder with another estimator's <case>/vins_result_no_loop.csv (or <case>.csv)")
+    ap.add_argument("--baseline-name", help="its name in the table (default: the folder's name)")
+    ap.add_argument("--runner", default=RUNNER, help="td_vio_run binary (default %(default)s)")
+    ap.add_argument("--runner-arg", action="append", default=[], help="extra td_vio_run argument; repeatable")
+    ap.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
+    ap.add_argument("--jobs", type=int, default=1, help="runs in parallel (default 1; >1 skews timing and CPU numbers)")
+    ap.add_argument("--settle", type=float, default=5.0, help="td error counted from this many s after the first estimate")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args(argv)
+
+    out = os.path.abspath(args.out or os.path.join(REPO, "output", "benchmark_short" if args.short else "benchmark"))
+    data_root = os.path.abspath(args.data or os.path.join(out, "data"))
+    modes = tuple(m.strip() for m in args.modes.split(",")) if args.modes else (SHORT_MODES if args.short else MODES)
+    bad = [m for m in modes if m not in MODES]
+    if bad:
+        ap.error(f"--modes: unknown mode(s) {', '.join(bad)} (choose from {', '.join(MODES)})")
+    if not (os.path.isfile(args.runner) and os.access(args.runner, os.X_OK)):
+        print(f"benchmark: error: td_vio_run not found at {args.runner} (build the package: scripts/setup.sh)",
+              file=sys.stderr)
+        return 2
+    if not os.path.exists("/usr/bin/time"):
+        print("benchmark: error: /usr/bin/time (GNU time) is needed for CPU time and peak RSS", file=sys.stderr)
+        return 2
+    cases = build_cases(args.short, [c.strip() for c in args.cases.split(",")] if args.cases else None)
+    for c in cases:
+        if c.kind == "real" and not os.path.exists(c.bag):
+            print(f"benchmark: error: {c.bag}: no such file (set TD_VIO_SHARED_DATA)", file=sys.stderr)
+            return 2
+    if args.baseline and not os.path.isdir(args.baseline):
+        print(f"benchmark: error: {args.baseline}: no such folder (--baseline)", file=sys.stderr)
+        return 2
+    base_name = args.baseline_name or (os.path.basename(os.path.normpath(args.baseline)) if args.baseline else None)
+    os.makedirs(out, exist_ok=True)
+    os.makedirs(data_root, exist_ok=True)
+    t_start = time.time()
+
+    to_render = []
+    for c in cases:
+        if c.kind != "sim":
+            continue
+        for d in [os.path.join(x, c.name) for x in args.sim_cache] + [os.path.join(data_root, c.name)]:
+            if sim_ready(d):
+                c.data_dir = os.path.abspath(d)
+                break
+        if c.data_dir is None:
+            to_render.append(c)
+    n_base = sum(1 for c in cases if args.baseline and find_baseline(args.baseline, c))
+    prog = Progress(len(to_render) + len(cases) * len(modes) + n_base, enabled=not args.no_progress)
+    prog.show("starting")
+    failed_render = {}
+    with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futs = {pool.submit(render, c, data_root, args.seed, os.path.join(data_root, c.name + ".render.log")): c
+                for c in to_render}
+        for f in cf.as_completed(futs):
+            c = futs[f]
+            try:
+                c.data_dir = f.result()
+            except RuntimeError as e:
+                failed_render[c.name] = str(e)
+            prog.step(f"rendered {c.name}")
+
+        rows = []
+        jobs = {}
+        for c in cases:
+            for m in modes:
+                if c.name in failed_render:
+                    continue
+                run_dir = os.path.join(out, c.name, m)
+                jobs[(c.name, m)] = pool.submit(run_one, c, m, run_dir, args.runner, args.runner_arg)
+        results = {}
+        for f in cf.as_completed(list(jobs.values())):
+            key = next(k for k, v in jobs.items() if v is f)
+            results[key] = f.result()
+            prog.step(f"ran {key[0]} {key[1]}")
+
+    for c in cases:
+        for m in modes:
+            if c.name in failed_render:
+                rows.append(row_of(c, m, None, None, "render failed"))
+                continue
+            run = results[(c.name, m)]
+            run_dir = os.path.join(out, c.name, m)
+            est = os.path.join(run_dir, "vins_result_no_loop.csv")
+            ev, status = None, "ok"
+            if run["exit"] != 0:
+                status = f"run failed (exit {run['exit']})"
+            else:
+                try:
+                    ev = evaluate_dir(c, est, run_dir, td_bias=os.path.join(run_dir, "td_bias.csv"),
+                                      timing=os.path.join(run_dir, "timing.csv"), settle_s=args.settle)
+                except (tio.InputError, tm.EvaluationError) as e:
+                    status = f"evaluation failed: {e}"
+            rows.append(row_of(c, m, ev, run, status))
+        if args.baseline:
+            f = find_baseline(args.baseline, c)
+            if f:
+                ev, status = None, "ok"
+                try:
+                    ev = evaluate_dir(c, f, os.path.join(out, c.name, "baseline_" + base_name))
+                except (tio.InputError, tm.EvaluationError) as e:
+                    status = f"evaluation failed: {e}"
+                rows.append(row_of(c, base_name, ev, None, status))
+                prog.step(f"baseline {c.name}")
+    prog.close()
+
+    plots = summary_plots(out, [r for r in rows if r["status"] == "ok"], modes)
+    table = markdown_table(rows)
+    elapsed = time.time() - t_start
+    header = (f"td_vio benchmark ({'short' if args.short else 'full'}): {len(cases)} cases x {len(modes)} td modes"
+              f"{', baseline ' + base_name if base_name else ''}; {elapsed / 60:.1f} min\n"
+              "ATE after SE(3)/Sim(3) Umeyama alignment (scale from Sim(3)); RPE: mean over all pose pairs 1 m of "
+              "ground-truth path apart; drift: mean translation RPE / length over 1, 2, 5, 10 m segments; td err: RMS of "
+              f"td_k - true td and mean td_k from {args.settle:g} s after the first estimate (true td: middle image row's capture time "
+              "- stamp); frame: estimator solve + marginalisation per estimated frame; CPU and peak RSS from "
+              "/usr/bin/time -v of td_vio_run.")
+    with open(os.path.join(out, "results.md"), "w") as f:
+        f.write(header + "\n\n" + table + "\n")
+    write_csv(os.path.join(out, "results.csv"), rows)
+    with open(os.path.join(out, "results.json"), "w") as f:
+        json.dump({"rows": rows, "modes": list(modes), "elapsed_s": elapsed, "plots": plots}, f, indent=1)
+    print(header)
+    print()
+    print(table)
+    print(f"\nresults: {out}/results.md, results.csv, summary_*.png; per run: {out}/<case>/<mode>/*.png")
+    return 0 if all(r["status"] == "ok" for r in rows) else 1
