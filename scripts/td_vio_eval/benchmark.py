@@ -278,7 +278,7 @@ def markdown_table(rows):
             v = r.get(k)
             cells.append(str(v) if f is None else _fmt(v, f))
         if r.get("status") != "ok":
-            cells[3] = r["status"]
+            cells[3] = r["status"].split(":")[0]  # the full message is in the csv and below the table
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -343,6 +343,30 @@ def summary_plots(out, rows, modes):
         fig.suptitle("V1_01-like 60 s flights: relative errors against the time offset", fontsize=9)
         paths.append(tp._save(fig, os.path.join(out, "summary_rpe_vs_td.png")))
     return paths
+
+
+def describe_machine():
+    cpu = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f} at the end"
+
+
+def describe_runner(runner):
+    """The commit the runner was built from is not recorded; give the repository's and the binary's time."""
+    try:
+        head = subprocess.run(["git", "-C", REPO, "log", "-1", "--format=%h %cI"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        head = "unknown commit"
+    built = time.strftime("%Y-%m-%d %H:%M", time.gmtime(os.path.getmtime(runner)))
+    return f"repository at {head}, td_vio_run built {built} UTC"
 
 
 def find_baseline(base_dir, case):
@@ -450,6 +474,8 @@ def main(argv=None):
             ev, status = None, "ok"
             if run["exit"] != 0:
                 status = f"run failed (exit {run['exit']})"
+            elif run.get("frames_estimated") == 0:
+                status = "no pose estimated"
             else:
                 try:
                     ev = evaluate_dir(c, est, run_dir, td_bias=os.path.join(run_dir, "td_bias.csv"),
@@ -457,6 +483,8 @@ def main(argv=None):
                 except (tio.InputError, tm.EvaluationError) as e:
                     status = f"evaluation failed: {e}"
             rows.append(row_of(c, m, ev, run, status))
+            if status != "ok":
+                rows[-1]["ate_se3_m"] = None
         if args.baseline:
             f = find_baseline(args.baseline, c)
             if f:
@@ -471,9 +499,13 @@ def main(argv=None):
 
     plots = summary_plots(out, [r for r in rows if r["status"] == "ok"], modes)
     table = markdown_table(rows)
+    notes = [f"- {r['case']} {r['mode']}: {r['status']}" for r in rows if r["status"] != "ok"]
+    if notes:
+        table += "\n\n" + "\n".join(notes)
     elapsed = time.time() - t_start
     header = (f"td_vio benchmark ({'short' if args.short else 'full'}): {len(cases)} cases x {len(modes)} td modes"
-              f"{', baseline ' + base_name if base_name else ''}; {elapsed / 60:.1f} min\n"
+              f"{', baseline ' + base_name if base_name else ''}; {elapsed / 60:.1f} min on {describe_machine()}; "
+              f"{describe_runner(args.runner)}\n"
               "ATE after SE(3)/Sim(3) Umeyama alignment (scale from Sim(3)); RPE: mean over all pose pairs 1 m of "
               "ground-truth path apart; drift: mean translation RPE / length over 1, 2, 5, 10 m segments; td err: RMS of "
               f"td_k - true td and mean td_k from {args.settle:g} s after the first estimate (true td: middle image row's capture time "

@@ -38,7 +38,7 @@ def resolve_estimate(path):
 
 
 def evaluate_run(est_path, gt_path, td_bias_path=None, timing_path=None, td_truth=None, out_dir=None,
-                 segments=DEFAULT_SEGMENTS, settle_s=5.0, plane="xy", title=None, max_gap=0.2, plots=True):
+                 segments=DEFAULT_SEGMENTS, settle_s=5.0, plane="auto", title=None, max_gap=0.2, plots=True):
     """Evaluates one trajectory. Returns a JSON-able dict of metrics; writes metrics.json and
     top_view/error/td/biases PNGs into out_dir when given."""
     est = tio.read_trajectory(est_path)
@@ -129,7 +129,8 @@ def main(argv=None):
     ap.add_argument("--segments", default=",".join(f"{s:g}" for s in DEFAULT_SEGMENTS),
                     help="RPE segment lengths in m, comma separated (default %(default)s)")
     ap.add_argument("--settle", type=float, default=5.0, help="td error counted from this many s after the first estimate")
-    ap.add_argument("--plane", default="xy", choices=["xy", "xz", "yz"], help="plane of the top view")
+    ap.add_argument("--plane", default="auto", choices=["auto", "xy", "xz", "yz"],
+                    help="plane of the top view (auto: the ground truth's two widest axes)")
     ap.add_argument("--max-gap", type=float, default=0.2, help="longest ground-truth gap interpolated over, s")
     ap.add_argument("--title", help="name in the plot titles")
     ap.add_argument("--json", action="store_true", help="print the metrics as JSON")

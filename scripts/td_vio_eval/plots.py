@@ -16,8 +16,12 @@ def _save(fig, path):
 
 
 def top_view(path, gt_evo, est_aligned, title, plane="xy", extra=None):
-    """Estimate (SE(3)-aligned) over the ground truth, projected on `plane`. `extra`: list of
-    (label, aligned trajectory) drawn too (e.g. a baseline)."""
+    """Estimate (SE(3)-aligned) over the ground truth, projected on `plane` ('auto': the two axes
+    of widest ground-truth spread, for frames whose z is not up, e.g. a calibration target's).
+    `extra`: list of (label, aligned trajectory) drawn too (e.g. a baseline)."""
+    if plane == "auto":
+        keep = sorted(np.argsort(np.std(gt_evo.positions_xyz, axis=0))[1:])
+        plane = "xyz"[keep[0]] + "xyz"[keep[1]]
     a, b = _AXES[plane[0]], _AXES[plane[1]]
     fig, ax = plt.subplots(figsize=(6, 6))
     g = gt_evo.positions_xyz

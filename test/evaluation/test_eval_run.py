@@ -1,0 +1,110 @@
+"""The evaluator on real td_vio_run output (a simulated 10 s flight with a +60 ms offset), and the
+benchmark end to end on that flight and the real april_c+60 bag, with a baseline folder."""
+import csv
+import json
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import REPO, SHARED, SIM_CASE
+from td_vio_eval import benchmark as tbm
+from td_vio_eval import evaluate as tev
+from td_vio_eval import io as tio
+
+
+def test_vins_csv_of_td_vio_run(sim_run):
+    out = sim_run["out"]
+    vins = tio.read_trajectory(str(out / "vins_result_no_loop.csv"))
+    tum = tio.read_trajectory(str(out / "trajectory.tum"))
+    tdb = tio.read_td_bias(str(out / "td_bias.csv"))
+    m = re.search(r"(\d+) estimated", sim_run["log"])
+    assert vins.format == "csv" and tum.format == "tum"
+    assert len(vins) == len(tum) == int(m.group(1)) > 50
+    # both files hold the pose at the corrected time t_k + td_k, the csv with 5 decimals
+    assert np.max(np.abs(vins.t - tum.t)) < 1e-6
+    assert np.max(np.abs(vins.p - tum.p)) <= 6e-6
+    dq = np.abs(np.sum(vins.q_wxyz * tum.q_wxyz, axis=1))
+    assert np.min(dq) > 1 - 1e-8
+    assert vins.v is not None and np.all(np.linalg.norm(vins.v, axis=1) < 5.0)
+    # the stamps are the recorded ones plus the estimated offset (+60 ms here)
+    assert np.max(np.abs(tdb["t_corrected_s"][-len(vins):] - vins.t)) < 1e-6
+    assert np.median(tdb["td_s"][-len(vins):]) == pytest.approx(0.060, abs=0.003)
+
+
+def test_evaluate_agrees_with_the_runner(sim_run, tmp_path):
+    """evo's ATE on the csv equals the runner's own (C++) ATE: same interpolated ground truth,
+    same SE(3) alignment, up to the csv's 5 decimals."""
+    runner_ate = float(re.search(r"ATE \(SE\(3\)-aligned, \d+ poses\): ([0-9.]+) m", sim_run["log"]).group(1))
+    p = subprocess.run([str(REPO / "scripts" / "evaluate"), str(sim_run["out"]), "--gt", str(sim_run["gt"]),
+                        "--td-true", str(sim_run["data"] / "td.csv"), "--out", str(tmp_path), "--json"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    assert res["ate_se3"]["rmse"] == pytest.approx(runner_ate, abs=1.5e-3)
+    assert res["ate_se3"]["rmse"] < 0.05
+    assert res["scale"] == pytest.approx(1.0, abs=0.05)
+    assert res["td"]["rmse_ms"] < 5.0 and res["td"]["mean_ms"] == pytest.approx(60.0, abs=3.0)
+    assert res["timing"]["frame_p50_ms"] > 0
+    for name in ("top_view", "error", "td", "biases"):
+        png = tmp_path / f"{name}.png"
+        assert png.stat().st_size > 10000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # TUM ground truth of the same flight (no biases) gives the same ATE
+    tum_gt = tev.evaluate_run(str(sim_run["out"] / "trajectory.tum"), str(sim_run["data"] / "groundtruth.tum"))
+    assert tum_gt["ate_se3"]["rmse"] == pytest.approx(res["ate_se3"]["rmse"], abs=2e-4)
+
+
+def test_short_case_list():
+    cases = tbm.build_cases(short=True)
+    assert [c.name for c in cases] == ["ci_v1_01_gs_tdp060", "ci_v1_01_gs_td_sin40", "ci_v1_03_rs30_td60", "april_c+60"]
+    full = tbm.build_cases(short=False)
+    names = [c.name for c in full]
+    for n in ("v1_01_gs_td0", "v1_01_gs_tdp030", "v1_01_gs_tdp060", "v1_01_gs_tdp090", "v1_01_gs_tdp120",
+              "v1_01_gs_tdm060", "v1_01_gs_td_sin40", "v1_03_gs_td60", "v1_03_rs30_td60", "april_c0", "april_c+60"):
+        assert n in names
+        assert n.startswith("april") or (REPO / "config" / "sim" / f"{n}.yaml").exists()
+
+
+def test_benchmark_end_to_end(sim_run, tmp_path):
+    if not (SHARED / "euroc_imu_april" / "april_c+60.bag").exists():
+        pytest.skip("shared EuRoC April bags not found")
+    base = tmp_path / "vins_mono"
+    (base / SIM_CASE).mkdir(parents=True)
+    shutil.copy(sim_run["out"] / "vins_result_no_loop.csv", base / SIM_CASE / "vins_result_no_loop.csv")
+    out = tmp_path / "results"
+    p = subprocess.run([str(REPO / "scripts" / "benchmark"), "--short", "--cases", f"{SIM_CASE},april_c+60",
+                        "--modes", "per-frame", "--sim-cache", str(sim_run["cache"]), "--baseline", str(base),
+                        "--out", str(out)], capture_output=True, text=True, timeout=400)
+    assert p.returncode == 0, p.stdout + p.stderr
+    # progress bar on stderr, one table on stdout
+    assert "[" in p.stderr and "3/3" in p.stderr
+    assert "| case | true td [ms] | mode | ATE SE(3) [m]" in p.stdout
+    with open(out / "results.csv") as f:
+        rows = {(r["case"], r["mode"]): r for r in csv.DictReader(f)}
+    assert set(rows) == {(SIM_CASE, "per-frame"), (SIM_CASE, "vins_mono"), ("april_c+60", "per-frame")}
+    assert all(r["status"] == "ok" for r in rows.values())
+    sim, april, baseline = rows[(SIM_CASE, "per-frame")], rows[("april_c+60", "per-frame")], rows[(SIM_CASE, "vins_mono")]
+    # the baseline is evaluated like td_vio's runs: the copied run gives the direct evaluation's numbers
+    direct = tev.evaluate_run(str(base / SIM_CASE / "vins_result_no_loop.csv"), str(sim_run["gt"]))
+    assert float(baseline["ate_se3_m"]) == pytest.approx(direct["ate_se3"]["rmse"], rel=1e-9)
+    assert float(baseline["rpe1m_trans_m"]) == pytest.approx(direct["rpe"]["1"]["trans_mean"], rel=1e-9)
+    assert baseline["cpu_s"] == "" and baseline["td_rmse_ms"] == ""
+    # td_vio's own rows: plausible accuracy and every resource column filled
+    assert float(sim["ate_se3_m"]) < 0.05 and abs(float(sim["td_mean_ms"]) - 60.0) < 3.0
+    assert float(april["ate_se3_m"]) < 0.3 and abs(float(april["td_mean_ms"]) - 60.0) < 5.0
+    assert float(april["scale"]) == pytest.approx(1.0, abs=0.2)
+    for r in (sim, april):
+        assert float(r["cpu_s"]) > 0.5 and 20 < float(r["peak_rss_mb"]) < 4000
+        assert 0 < float(r["frame_p50_ms"]) <= float(r["frame_p95_ms"])
+        assert float(r["realtime_factor"]) > 0
+    md = (out / "results.md").read_text()
+    assert md.count("\n| ") == 4  # header + 3 rows
+    for f in ("summary_ate.png",):
+        assert (out / f).stat().st_size > 10000
+    for sub in (f"{SIM_CASE}/per-frame", "april_c+60/per-frame"):
+        for name in ("top_view", "error", "td", "biases"):
+            assert (out / sub / f"{name}.png").stat().st_size > 10000, (sub, name)
+    assert (out / SIM_CASE / "baseline_vins_mono" / "top_view.png").exists()
+    assert not (out / "data").exists() or not any((out / "data").iterdir())  # the cached render was used
