@@ -11,7 +11,8 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_compile_options(-Wall -Wextra)
 
-set(TD_VIO_CATKIN_DEPS roscpp rosbag sensor_msgs std_msgs nodelet pluginlib cv_bridge)
+set(TD_VIO_CATKIN_DEPS roscpp rosbag sensor_msgs std_msgs geometry_msgs nav_msgs visualization_msgs
+  nodelet pluginlib cv_bridge tf2_ros dynamic_reconfigure)
 find_package(catkin REQUIRED COMPONENTS ${TD_VIO_CATKIN_DEPS} message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
@@ -19,6 +20,8 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
 
 add_message_files(DIRECTORY msg)
 generate_messages(DEPENDENCIES std_msgs)
+# Runtime settings of the estimator (before catkin_package).
+generate_dynamic_reconfigure_options(cfg/Estimator.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
@@ -136,3 +139,4 @@ endif()
 # above (td_vio_gtest, td_vio_sim_dataset, TD_VIO_SIM_DATA) are available to them.
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/initialization.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/estimator.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/ros_product.cmake)

@@ -23,6 +23,12 @@
   <depend>nodelet</depend>
   <depend>pluginlib</depend>
   <depend>cv_bridge</depend>
+  <depend>geometry_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>visualization_msgs</depend>
+  <depend>tf2_ros</depend>
+  <depend>dynamic_reconfigure</depend>
+  <exec_depend>rviz</exec_depend>
 
   <!-- Simulator and evaluation scripts (Python) -->
   <exec_depend>python3-numpy</exec_depend>

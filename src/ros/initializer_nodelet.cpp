@@ -1,8 +1,7 @@
 // td_vio/InitializerNodelet: a thin adapter over the core Initializer.
-// Subscribes to the tracker's zero-copy features and to the IMU; after every
-// frame (and, while the IMU has not reached the window plus the offset search
-// range, after IMU readings) it attempts to initialise, logging why not at a
-// throttled rate. On success it publishes, under the nodelet's name:
+// Subscribes to the tracker's zero-copy features and to the IMU; each frame
+// joins the window once the IMU reaches past it by the offset search range,
+// and then it attempts to initialise, logging why not at a throttled rate. On success it publishes, under the nodelet's name:
 //   initial_state  td_vio/InitialStateMsg, latched, shared as a ConstPtr
 // and waits until a reset request arrives on
 //   reset          std_msgs/Bool (true: forget everything, initialise again)
@@ -23,6 +22,7 @@
 #include <sensor_msgs/Imu.h>
 #include <std_msgs/Bool.h>
 
+#include <deque>
 #include <memory>
 #include <mutex>
 
@@ -71,24 +71,34 @@ class InitializerNodelet : public nodelet::Nodelet {
     if (!init_->addImu(ros_adapter::fromRos(*msg)))
       NODELET_WARN_THROTTLE(2.0, "IMU reading at %.3f rejected (out of order, duplicate or not finite)",
                             msg->header.stamp.toSec());
-    // A frame is waiting for the IMU to reach the window plus the search range.
-    if (pending_ && !init_->imu().empty() && init_->imu().back().t >= pending_until_) attempt();
+    feedFrames();
   }
 
   void onFeatures(const FeatureFrame::ConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (done_) return;
-    init_->addFrame(ros_adapter::fromFeatureFrame(*msg));
-    if (!init_->windowFull()) return;
+    waiting_.push_back(msg);
+    feedFrames();
+  }
+
+  // A frame joins the window once the IMU reaches past it by the offset search
+  // range: an attempt then has every reading it can ask for (as the offline
+  // runner does). Attempting on the newest frame instead would wait forever
+  // while frames keep arriving faster than the margin.
+  void feedFrames() {
     const double margin = (options_.enable_td_search ? options_.td_search.range + options_.td_search.coarse_step
                                                      : std::abs(options_.td_initial)) + 0.03;
-    pending_until_ = init_->window().back().stamp + margin;
-    pending_ = true;
-    if (!init_->imu().empty() && init_->imu().back().t >= pending_until_) attempt();
+    while (!done_ && !waiting_.empty() && !init_->imu().empty() &&
+           init_->imu().back().t >= waiting_.front()->header.stamp.toSec() + margin) {
+      init_->addFrame(ros_adapter::fromFeatureFrame(*waiting_.front()));
+      waiting_.pop_front();
+      if (init_->windowFull()) attempt();
+    }
+    // Frames the IMU never reaches (IMU stopped) are not kept without bound.
+    while (waiting_.size() > 200) waiting_.pop_front();
   }
 
   void attempt() {
-    pending_ = false;
     InitialState st;
     std::string why;
     InitializerDiagnostics d;
@@ -111,7 +121,7 @@ class InitializerNodelet : public nodelet::Nodelet {
     std::lock_guard<std::mutex> lock(mutex_);
     init_->reset();
     done_ = false;
-    pending_ = false;
+    waiting_.clear();
     NODELET_INFO("reset requested: initialising again");
   }
 
@@ -119,8 +129,7 @@ class InitializerNodelet : public nodelet::Nodelet {
   std::unique_ptr<Initializer> init_;
   std::mutex mutex_;
   bool done_ = false;
-  bool pending_ = false;
-  double pending_until_ = 0.0;
+  std::deque<FeatureFrame::ConstPtr> waiting_;  // frames the IMU does not yet reach past
   ros::Publisher state_pub_;
   ros::Subscriber imu_sub_, feature_sub_, reset_sub_;
 };

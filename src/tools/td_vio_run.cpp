@@ -13,6 +13,7 @@
 // evo), td_bias.csv, timing.csv.
 
 #include "td_vio/config/yaml_reader.h"
+#include "td_vio/io/trajectory_writer.h"
 #include "td_vio/pipeline/pipeline.h"
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/image_conversions.h"
@@ -26,10 +27,7 @@
 
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <iomanip>
 #include <map>
-#include <sys/stat.h>
 
 using namespace td_vio;
 
@@ -149,32 +147,12 @@ int main(int argc, char** argv) {
     if (n_imu == 0) throw std::runtime_error(args["bag"] + ": no messages on imu_topic '" + imu_topic + "'");
     if (n_frames == 0) throw std::runtime_error(args["bag"] + ": no messages on '" + frame_topic + "'");
 
-    ::mkdir(args["out"].c_str(), 0755);
     const std::string out = args["out"];
-    std::ofstream vins(out + "/vins_result_no_loop.csv"), tum(out + "/trajectory.tum"), tdb(out + "/td_bias.csv"),
-        timing(out + "/timing.csv");
-    if (!vins || !tum || !tdb || !timing) throw std::runtime_error("cannot write to " + out);
-    tum << "# timestamp(s) tx ty tz qx qy qz qw  (td_vio: body pose at the corrected image time t_k + td_k)\n";
-    tdb << "#stamp_s,t_corrected_s,td_s,bax,bay,baz,bgx,bgy,bgz,keyframe\n";
-    timing << "#stamp_s,solve_ms,marginalization_ms,iterations,landmarks\n";
-
+    TrajectoryWriter writer(out);
     std::vector<EstimatorOutput> all;
     auto write = [&](const std::vector<EstimatorOutput>& outs) {
       for (const EstimatorOutput& o : outs) {
-        const Eigen::Quaterniond& q = o.q_w_b_corrected;
-        const Eigen::Vector3d& p = o.p_w_b_corrected;
-        const Eigen::Vector3d& v = o.v_w_b_corrected;
-        // VINS-Mono's layout; td_vio stamps the row with the corrected time, where the pose is.
-        vins << std::fixed << std::setprecision(0) << o.t_corrected * 1e9 << "," << std::setprecision(5) << p.x()
-             << "," << p.y() << "," << p.z() << "," << q.w() << "," << q.x() << "," << q.y() << "," << q.z() << ","
-             << v.x() << "," << v.y() << "," << v.z() << "," << "\n";
-        tum << std::fixed << std::setprecision(9) << o.t_corrected << " " << p.x() << " " << p.y() << " " << p.z()
-            << " " << q.x() << " " << q.y() << " " << q.z() << " " << q.w() << "\n";
-        tdb << std::fixed << std::setprecision(9) << o.stamp << "," << o.t_corrected << "," << o.td << ","
-            << o.state.ba.x() << "," << o.state.ba.y() << "," << o.state.ba.z() << "," << o.state.bg.x() << ","
-            << o.state.bg.y() << "," << o.state.bg.z() << "," << o.keyframe << "\n";
-        timing << std::fixed << std::setprecision(9) << o.stamp << "," << std::setprecision(3) << o.solve_ms << ","
-               << o.marginalization_ms << "," << o.iterations << "," << o.landmarks << "\n";
+        writer.write(o);
         all.push_back(o);
       }
     };

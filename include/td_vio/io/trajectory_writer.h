@@ -1,0 +1,34 @@
+#pragma once
+// The estimator's output files, shared by the offline runner and the ROS
+// estimator: VINS-Mono's vins_result_no_loop.csv, a TUM trajectory for evo,
+// td_k and biases per frame, and per-frame timing. ROS-free.
+//
+// Every row is stamped with the corrected image time t_k + td_k (IMU clock),
+// where the written pose is; VINS-Mono writes the recorded stamp instead.
+
+#include "td_vio/estimator/estimator.h"
+
+#include <fstream>
+#include <string>
+
+namespace td_vio {
+
+class TrajectoryWriter {
+ public:
+  // Creates `dir` (and its parents) when missing; a leading ~ is the home
+  // directory; std::runtime_error naming
+  // the path when it cannot be created or a file cannot be opened.
+  explicit TrajectoryWriter(const std::string& dir);
+
+  // Appends one frame to every file and flushes, so that a run stopped by a
+  // signal keeps everything written so far.
+  void write(const EstimatorOutput& o);
+
+  const std::string& directory() const { return dir_; }
+
+ private:
+  std::string dir_;
+  std::ofstream vins_, tum_, td_bias_, timing_;
+};
+
+}  // namespace td_vio

@@ -1,0 +1,392 @@
+// td_vio/EstimatorNodelet: a thin adapter over the core Estimator.
+// Subscribes to
+//   IMU (imu_topic of the YAML), the tracker's zero-copy features
+//   (~feature_topic, default /feature_tracker/feature_frame; with
+//   ~use_point_cloud, VINS-Mono's PointCloud on /feature_tracker/feature from
+//   any front end), the initialiser's state (~initial_state_topic) and
+//   /feature_tracker/restart,
+// and publishes under its own name (vins_estimator in the launch files)
+// VINS-Mono's topics: odometry, imu_propagate, path, camera_pose,
+// camera_pose_visual, key_poses, point_cloud, history_cloud, keyframe_pose,
+// keyframe_point, extrinsic, relo_relative_pose, plus td (td_k per frame).
+// TF world -> body -> camera.
+//
+// Time convention: odometry, path, camera_pose, TF and the output files are
+// stamped with the corrected image time t_k + td_k (IMU clock) and carry the
+// pose at that time, where the image was taken. keyframe_pose and
+// keyframe_point keep the recorded image stamp t_k (a pose graph pairs them
+// with the image by stamp) and carry the pose at t_k + td_k as well.
+//
+// On a failure it logs why, asks the initialiser for a new state
+// (~initializer_reset_topic) and keeps running. Files: vins_result_no_loop.csv,
+// trajectory.tum, td_bias.csv, timing.csv in output_path (YAML, or
+// ~output_path). dynamic_reconfigure (cfg/Estimator.cfg) changes sigma_o, the
+// window sizes, estimate_td, solver limits and keyframe parallax on the next frame.
+
+#include "td_vio/EstimatorConfig.h"
+#include "td_vio/FeatureFrame.h"
+#include "td_vio/InitialStateMsg.h"
+#include "td_vio/config/yaml_reader.h"
+#include "td_vio/estimator/estimator.h"
+#include "td_vio/io/trajectory_writer.h"
+#include "td_vio/ros/estimator_messages.h"
+#include "td_vio/ros/feature_conversions.h"
+#include "td_vio/ros/imu_conversions.h"
+#include "td_vio/ros/initial_state_conversions.h"
+
+#include <dynamic_reconfigure/server.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <nav_msgs/Path.h>
+#include <nodelet/nodelet.h>
+#include <pluginlib/class_list_macros.hpp>
+#include <ros/ros.h>
+#include <sensor_msgs/Imu.h>
+#include <std_msgs/Bool.h>
+#include <tf2_ros/transform_broadcaster.h>
+
+#include <deque>
+#include <memory>
+#include <mutex>
+
+namespace td_vio {
+
+namespace {
+
+geometry_msgs::TransformStamped transform(double stamp, const std::string& parent, const std::string& child,
+                                          const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+  geometry_msgs::TransformStamped t;
+  t.header.stamp.fromSec(stamp);
+  t.header.frame_id = parent;
+  t.child_frame_id = child;
+  t.transform.translation.x = p.x();
+  t.transform.translation.y = p.y();
+  t.transform.translation.z = p.z();
+  const Eigen::Quaterniond qn = q.normalized();
+  t.transform.rotation.w = qn.w();
+  t.transform.rotation.x = qn.x();
+  t.transform.rotation.y = qn.y();
+  t.transform.rotation.z = qn.z();
+  return t;
+}
+
+}  // namespace
+
+class EstimatorNodelet : public nodelet::Nodelet {
+ private:
+  void onInit() override {
+    ros::NodeHandle& nh = getNodeHandle();
+    ros::NodeHandle& pnh = getPrivateNodeHandle();
+    std::string config;
+    if (!pnh.getParam("config_file", config)) {
+      NODELET_FATAL("parameter %s/config_file (the VINS-Mono YAML) is not set", pnh.getNamespace().c_str());
+      ros::requestShutdown();
+      return;
+    }
+    std::string imu_topic, output_path;
+    try {
+      options_ = EstimatorOptions::load(config);
+      const YamlReader yaml(config);
+      imu_topic = yaml.text("imu_topic");
+      output_path = yaml.text("output_path");
+      frustum_size_ = yaml.number("visualize_camera_size", 0.4);
+    } catch (const std::exception& e) {
+      NODELET_FATAL("%s", e.what());
+      ros::requestShutdown();
+      return;
+    }
+    pnh.param("output_path", output_path, output_path);
+    estimator_ = std::make_unique<Estimator>(options_);
+    try {
+      writer_ = std::make_unique<TrajectoryWriter>(output_path);
+    } catch (const std::exception& e) {
+      NODELET_ERROR("%s: no output files will be written", e.what());
+    }
+
+    odometry_pub_ = pnh.advertise<nav_msgs::Odometry>("odometry", 100);
+    imu_propagate_pub_ = pnh.advertise<nav_msgs::Odometry>("imu_propagate", 1000);
+    path_pub_ = pnh.advertise<nav_msgs::Path>("path", 10);
+    camera_pose_pub_ = pnh.advertise<nav_msgs::Odometry>("camera_pose", 100);
+    camera_visual_pub_ = pnh.advertise<visualization_msgs::MarkerArray>("camera_pose_visual", 100);
+    key_poses_pub_ = pnh.advertise<visualization_msgs::Marker>("key_poses", 100);
+    point_cloud_pub_ = pnh.advertise<sensor_msgs::PointCloud>("point_cloud", 100);
+    history_cloud_pub_ = pnh.advertise<sensor_msgs::PointCloud>("history_cloud", 100);
+    keyframe_pose_pub_ = pnh.advertise<nav_msgs::Odometry>("keyframe_pose", 100);
+    keyframe_point_pub_ = pnh.advertise<sensor_msgs::PointCloud>("keyframe_point", 100);
+    extrinsic_pub_ = pnh.advertise<nav_msgs::Odometry>("extrinsic", 100);
+    // No relocalisation in td_vio: advertised so that a pose graph finds the topic.
+    relo_pub_ = pnh.advertise<nav_msgs::Odometry>("relo_relative_pose", 100);
+    td_pub_ = pnh.advertise<TimeOffsetStamped>("td", 100);
+    path_.header.frame_id = "world";
+
+    std::string feature_topic, init_topic, reset_topic;
+    bool use_point_cloud = false;
+    pnh.param("use_point_cloud", use_point_cloud, false);
+    pnh.param<std::string>("feature_topic", feature_topic,
+                           use_point_cloud ? "/feature_tracker/feature" : "/feature_tracker/feature_frame");
+    pnh.param<std::string>("initial_state_topic", init_topic, "/td_vio_initializer/initial_state");
+    pnh.param<std::string>("initializer_reset_topic", reset_topic, "/td_vio_initializer/reset");
+    reset_pub_ = nh.advertise<std_msgs::Bool>(reset_topic, 10);
+
+    reconfigure_ = std::make_unique<dynamic_reconfigure::Server<EstimatorConfig>>(reconfigure_mutex_, pnh);
+    EstimatorConfig c;
+    c.sigma_o = options_.sigma_o;
+    c.num_keyframes = options_.num_keyframes;
+    c.num_recent_frames = options_.num_recent;
+    c.estimate_td = options_.estimate_td;
+    c.max_solver_time = options_.max_solver_time;
+    c.max_num_iterations = options_.max_num_iterations;
+    c.keyframe_parallax = options_.keyframe_parallax;
+    reconfigure_->updateConfig(c);  // the YAML's values are the start values
+    reconfigure_->setCallback([this](EstimatorConfig& cfg, uint32_t) { onReconfigure(cfg); });
+
+    imu_sub_ = nh.subscribe(imu_topic, 2000, &EstimatorNodelet::onImu, this, ros::TransportHints().tcpNoDelay());
+    if (use_point_cloud)
+      cloud_sub_ = nh.subscribe(feature_topic, 100, &EstimatorNodelet::onPointCloud, this);
+    else
+      frame_sub_ = nh.subscribe(feature_topic, 100, &EstimatorNodelet::onFeatureFrame, this);
+    init_sub_ = nh.subscribe(init_topic, 1, &EstimatorNodelet::onInitialState, this);
+    restart_sub_ = nh.subscribe("/feature_tracker/restart", 10, &EstimatorNodelet::onRestart, this);
+    NODELET_INFO("estimator on %s and %s (initial state from %s): window %d + %d, td %s (sigma_o %g), output %s",
+                 feature_topic.c_str(), imu_topic.c_str(), init_topic.c_str(), options_.num_keyframes,
+                 options_.num_recent, options_.estimate_td ? "per frame" : "fixed", options_.sigma_o,
+                 writer_ ? writer_->directory().c_str() : "(none)");
+  }
+
+  void onReconfigure(const EstimatorConfig& c) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    estimator_->setSigmaO(c.sigma_o);
+    estimator_->setWindowSizes(c.num_keyframes, c.num_recent_frames);
+    estimator_->setEstimateTd(c.estimate_td);
+    estimator_->setSolverLimits(c.max_num_iterations, c.max_solver_time);
+    estimator_->setKeyframeParallax(c.keyframe_parallax);
+    NODELET_INFO("reconfigured: sigma_o %g, window %d + %d, td %s, %d iterations / %.0f ms, parallax %.1f px",
+                 c.sigma_o, c.num_keyframes, c.num_recent_frames, c.estimate_td ? "estimated" : "fixed",
+                 c.max_num_iterations, 1e3 * c.max_solver_time, c.keyframe_parallax);
+  }
+
+  void onImu(const sensor_msgs::ImuConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const ImuSample s = ros_adapter::fromRos(*msg);
+    const ImuPushResult r = estimator_->addImu(s);
+    if (!accepted(r)) {
+      NODELET_WARN_THROTTLE(2.0, "IMU reading at %.6f rejected: %s", s.t, toString(r));
+      return;
+    }
+    if (r == ImuPushResult::kAcceptedAfterGap)
+      NODELET_WARN_THROTTLE(2.0, "IMU gap before the reading at %.6f", s.t);
+    propagate(s);
+    processQueue();
+  }
+
+  void onFeatureFrame(const FeatureFrame::ConstPtr& msg) { onFrame(ros_adapter::fromFeatureFrame(*msg)); }
+
+  void onPointCloud(const sensor_msgs::PointCloudConstPtr& msg) {
+    TrackedFrame f;
+    try {
+      f = ros_adapter::fromPointCloud(*msg);
+    } catch (const std::invalid_argument& e) {
+      NODELET_ERROR_THROTTLE(2.0, "features at %.6f dropped: %s", msg->header.stamp.toSec(), e.what());
+      return;
+    }
+    onFrame(f);
+  }
+
+  void onFrame(const TrackedFrame& f) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    recent_.push_back(f);
+    // Enough for the initialiser's window (and the pixels of keyframe_point).
+    while (recent_.size() > 100) recent_.pop_front();
+    if (estimator_->initialized()) {
+      queue_.push_back(f);
+      processQueue();
+    } else {
+      start();
+    }
+  }
+
+  void onInitialState(const InitialStateMsg::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (estimator_->initialized()) return;
+    pending_init_ = msg;
+    start();
+  }
+
+  void onRestart(const std_msgs::BoolConstPtr& msg) {
+    if (!msg->data) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    restart("the image stream jumped (/feature_tracker/restart)");
+    recent_.clear();
+  }
+
+  // Starts the window from the initialiser's state once its frames are here.
+  void start() {
+    if (!pending_init_ || recent_.empty()) return;
+    InitialState init;
+    try {
+      init = ros_adapter::fromInitialStateMsg(*pending_init_);
+    } catch (const std::invalid_argument& e) {
+      NODELET_ERROR("initial state rejected: %s", e.what());
+      pending_init_.reset();
+      requestInitialState();
+      return;
+    }
+    if (init.stamps.empty() || recent_.back().stamp < init.stamps.back()) return;  // frames still coming
+    estimator_->initialize(init, std::vector<TrackedFrame>(recent_.begin(), recent_.end()));
+    pending_init_.reset();
+    if (!estimator_->initialized()) {
+      NODELET_WARN("initial state not usable (%s): asking for another", estimator_->failureReason().c_str());
+      requestInitialState();
+      return;
+    }
+    NODELET_INFO("estimating from %.3f: td %+.1f ms, %zu frames in the window", init.stamps.back(), 1e3 * init.td,
+                 estimator_->windowSize());
+    queue_.clear();
+    for (const TrackedFrame& f : recent_)
+      if (f.stamp > init.stamps.back()) queue_.push_back(f);
+    processQueue();
+  }
+
+  void processQueue() {
+    while (!queue_.empty() && estimator_->initialized()) {
+      EstimatorOutput out;
+      if (!estimator_->processFrame(queue_.front(), &out)) return;  // waiting for IMU
+      const double stamp = queue_.front().stamp;
+      queue_.pop_front();
+      if (!estimator_->initialized()) {
+        restart("estimator failure: " + estimator_->failureReason());
+        return;
+      }
+      if (out.stamp == stamp) publish(out);  // else: not newer than the window, nothing estimated
+    }
+  }
+
+  void restart(const std::string& why) {
+    NODELET_WARN("%s: resetting and initialising again", why.c_str());
+    estimator_->reset(why);
+    queue_.clear();
+    pending_init_.reset();
+    propagating_ = false;
+    requestInitialState();
+  }
+
+  void requestInitialState() {
+    std_msgs::Bool b;
+    b.data = true;
+    reset_pub_.publish(b);
+  }
+
+  // IMU-rate pose between frames (imu_propagate), from the newest estimate.
+  void propagate(const ImuSample& s) {
+    if (!propagating_ || s.t <= delta_.end.t) return;
+    midpointStep(s, last_.state.ba, last_.state.bg, &delta_);
+    const double dt = delta_.dt;
+    const Eigen::Vector3d g_w(0.0, 0.0, options_.g_norm);
+    const Eigen::Matrix3d R = last_.state.q_w_b.toRotationMatrix();
+    const Eigen::Vector3d p = last_.state.p_w_b + last_.state.v_w_b * dt - 0.5 * g_w * dt * dt + R * delta_.alpha;
+    const Eigen::Vector3d v = last_.state.v_w_b - g_w * dt + R * delta_.beta;
+    const Eigen::Quaterniond q = last_.state.q_w_b * delta_.gamma;
+    imu_propagate_pub_.publish(nav_msgs::Odometry::ConstPtr(ros_adapter::toOdometry(s.t, p, q, v, "body")));
+  }
+
+  void publish(const EstimatorOutput& out) {
+    const double t = out.t_corrected;
+    const Eigen::Quaterniond q_b_c(out.R_b_c);
+    const Eigen::Vector3d p_w_c = out.p_w_b_corrected + out.q_w_b_corrected * out.p_b_c;
+    const Eigen::Quaterniond q_w_c = out.q_w_b_corrected * q_b_c;
+
+    odometry_pub_.publish(nav_msgs::Odometry::ConstPtr(
+        ros_adapter::toOdometry(t, out.p_w_b_corrected, out.q_w_b_corrected, out.v_w_b_corrected, "body")));
+    geometry_msgs::PoseStamped pose;
+    pose.header.stamp.fromSec(t);
+    pose.header.frame_id = "world";
+    pose.pose.position.x = out.p_w_b_corrected.x();
+    pose.pose.position.y = out.p_w_b_corrected.y();
+    pose.pose.position.z = out.p_w_b_corrected.z();
+    pose.pose.orientation.w = out.q_w_b_corrected.w();
+    pose.pose.orientation.x = out.q_w_b_corrected.x();
+    pose.pose.orientation.y = out.q_w_b_corrected.y();
+    pose.pose.orientation.z = out.q_w_b_corrected.z();
+    path_.header.stamp = pose.header.stamp;
+    path_.poses.push_back(pose);
+    if (path_pub_.getNumSubscribers() > 0) path_pub_.publish(path_);
+    camera_pose_pub_.publish(nav_msgs::Odometry::ConstPtr(
+        ros_adapter::toOdometry(t, p_w_c, q_w_c, out.v_w_b_corrected, "camera")));
+    camera_visual_pub_.publish(
+        visualization_msgs::MarkerArray::ConstPtr(ros_adapter::cameraFrustum(t, p_w_c, q_w_c, frustum_size_)));
+    extrinsic_pub_.publish(nav_msgs::Odometry::ConstPtr(
+        ros_adapter::toOdometry(t, out.p_b_c, q_b_c, Eigen::Vector3d::Zero(), "camera")));
+    td_pub_.publish(TimeOffsetStamped::ConstPtr(ros_adapter::toTimeOffset(out.stamp, out.td, options_.sigma_o)));
+    tf_.sendTransform(transform(t, "world", "body", out.p_w_b_corrected, out.q_w_b_corrected));
+    tf_.sendTransform(transform(t, "body", "camera", out.p_b_c, q_b_c));
+
+    const std::vector<WindowFrameState> window = estimator_->window();
+    key_poses_pub_.publish(visualization_msgs::Marker::ConstPtr(ros_adapter::windowPoses(t, window)));
+    const std::map<int, Eigen::Vector3d> landmarks = estimator_->landmarks();
+    if (point_cloud_pub_.getNumSubscribers() > 0) {
+      std::vector<Eigen::Vector3d> pts;
+      for (const auto& [id, p] : landmarks) pts.push_back(p);
+      point_cloud_pub_.publish(sensor_msgs::PointCloud::ConstPtr(ros_adapter::landmarkCloud(t, pts)));
+    }
+    if (history_cloud_pub_.getNumSubscribers() > 0) {
+      std::vector<Eigen::Vector3d> pts;
+      for (const auto& [id, p] : estimator_->retiredLandmarks()) pts.push_back(p);
+      history_cloud_pub_.publish(sensor_msgs::PointCloud::ConstPtr(ros_adapter::landmarkCloud(t, pts)));
+    }
+    // The frame before the newest, once it is a keyframe: what a pose graph takes.
+    if (window.size() >= 2) {
+      const WindowFrameState& kf = window[window.size() - 2];
+      if (kf.keyframe && kf.stamp > last_keyframe_stamp_) {
+        last_keyframe_stamp_ = kf.stamp;
+        keyframe_pose_pub_.publish(nav_msgs::Odometry::ConstPtr(ros_adapter::toOdometry(
+            kf.stamp, kf.p_w_b_corrected, kf.q_w_b_corrected, kf.state.v_w_b, "body")));
+        for (const TrackedFrame& f : recent_)
+          if (f.stamp == kf.stamp)
+            keyframe_point_pub_.publish(
+                sensor_msgs::PointCloud::ConstPtr(ros_adapter::keyframePoints(kf.stamp, kf, f, landmarks)));
+      }
+    }
+    if (writer_) {
+      try {
+        writer_->write(out);
+      } catch (const std::exception& e) {
+        NODELET_ERROR_THROTTLE(10.0, "%s", e.what());
+      }
+    }
+
+    // imu_propagate restarts from this state (IMU time t_k) over the readings after it.
+    last_ = out;
+    propagating_ = false;
+    const ImuBuffer& imu = estimator_->imu();
+    if (!imu.empty() && imu.front().t <= out.stamp && imu.back().t >= out.stamp) {
+      delta_ = ImuDelta::start(imu.interpolate(out.stamp));
+      propagating_ = true;
+      for (const ImuSample& s : imu.samples())
+        if (s.t > out.stamp) midpointStep(s, out.state.ba, out.state.bg, &delta_);
+    }
+  }
+
+  EstimatorOptions options_;
+  std::unique_ptr<Estimator> estimator_;
+  std::unique_ptr<TrajectoryWriter> writer_;
+  std::mutex mutex_;
+  boost::recursive_mutex reconfigure_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<EstimatorConfig>> reconfigure_;
+  std::deque<TrackedFrame> recent_;  // received frames (initialisation, keyframe pixels)
+  std::deque<TrackedFrame> queue_;   // waiting for the estimator (IMU not there yet)
+  InitialStateMsg::ConstPtr pending_init_;
+  double last_keyframe_stamp_ = -1.0;
+  double frustum_size_ = 0.4;
+  bool propagating_ = false;
+  EstimatorOutput last_;
+  ImuDelta delta_;
+  nav_msgs::Path path_;
+  tf2_ros::TransformBroadcaster tf_;
+  ros::Subscriber imu_sub_, frame_sub_, cloud_sub_, init_sub_, restart_sub_;
+  ros::Publisher odometry_pub_, imu_propagate_pub_, path_pub_, camera_pose_pub_, camera_visual_pub_, key_poses_pub_,
+      point_cloud_pub_, history_cloud_pub_, keyframe_pose_pub_, keyframe_point_pub_, extrinsic_pub_, relo_pub_,
+      td_pub_, reset_pub_;
+};
+
+}  // namespace td_vio
+
+PLUGINLIB_EXPORT_CLASS(td_vio::EstimatorNodelet, nodelet::Nodelet)
