@@ -172,7 +172,21 @@ def parse_runner_log(text):
     return res
 
 
-def run_one(case, mode, run_dir, runner, extra_args):
+def snapshot_runner(runner, dest):
+    """Copies td_vio_run and the package's shared libraries (found beside it in devel/lib), so a
+    rebuild during a long sweep does not mix two builds. Returns (binary, LD_LIBRARY_PATH)."""
+    import glob
+    lib_dir = os.path.dirname(os.path.dirname(os.path.realpath(runner)))
+    shutil.rmtree(dest, ignore_errors=True)
+    os.makedirs(dest)
+    for so in glob.glob(os.path.join(lib_dir, "lib*.so*")):
+        shutil.copy2(so, dest)
+    binary = os.path.join(dest, os.path.basename(runner))
+    shutil.copy2(runner, binary)
+    return binary, dest
+
+
+def run_one(case, mode, run_dir, runner, extra_args, lib_path=None):
     """td_vio_run on one case and mode under /usr/bin/time -v; returns runner and resource facts."""
     shutil.rmtree(run_dir, ignore_errors=True)
     os.makedirs(run_dir)
@@ -182,7 +196,10 @@ def run_one(case, mode, run_dir, runner, extra_args):
     with open(os.path.join(run_dir, "run.log"), "w") as f:
         f.write("# " + " ".join(cmd[4:]) + "\n")
         f.flush()
-        rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO)
+        env = dict(os.environ)
+        if lib_path:
+            env["LD_LIBRARY_PATH"] = lib_path + (":" + env["LD_LIBRARY_PATH"] if env.get("LD_LIBRARY_PATH") else "")
+        rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=env)
     res = {"exit": rc, "elapsed_s": time.time() - t0}
     with open(os.path.join(run_dir, "run.log")) as f:
         res.update(parse_runner_log(f.read()))
@@ -395,6 +412,8 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
     ap.add_argument("--jobs", type=int, default=1, help="runs in parallel (default 1; >1 skews timing and CPU numbers)")
     ap.add_argument("--settle", type=float, default=5.0, help="td error counted from this many s after the first estimate")
+    ap.add_argument("--no-snapshot", action="store_true",
+                    help="run td_vio_run in place instead of from a copy made at the start")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
 
@@ -423,6 +442,10 @@ def main(argv=None):
     os.makedirs(out, exist_ok=True)
     os.makedirs(data_root, exist_ok=True)
     t_start = time.time()
+    runner_desc = describe_runner(args.runner)
+    runner, lib_path = args.runner, None
+    if not args.no_snapshot:
+        runner, lib_path = snapshot_runner(args.runner, os.path.join(out, "td_vio_run_snapshot"))
 
     to_render = []
     for c in cases:
@@ -456,7 +479,7 @@ def main(argv=None):
                 if c.name in failed_render:
                     continue
                 run_dir = os.path.join(out, c.name, m)
-                jobs[(c.name, m)] = pool.submit(run_one, c, m, run_dir, args.runner, args.runner_arg)
+                jobs[(c.name, m)] = pool.submit(run_one, c, m, run_dir, runner, args.runner_arg, lib_path)
         results = {}
         for f in cf.as_completed(list(jobs.values())):
             key = next(k for k, v in jobs.items() if v is f)
@@ -505,7 +528,7 @@ def main(argv=None):
     elapsed = time.time() - t_start
     header = (f"td_vio benchmark ({'short' if args.short else 'full'}): {len(cases)} cases x {len(modes)} td modes"
               f"{', baseline ' + base_name if base_name else ''}; {elapsed / 60:.1f} min on {describe_machine()}; "
-              f"{describe_runner(args.runner)}\n"
+              f"{runner_desc}\n"
               "ATE after SE(3)/Sim(3) Umeyama alignment (scale from Sim(3)); RPE: mean over all pose pairs 1 m of "
               "ground-truth path apart; drift: mean translation RPE / length over 1, 2, 5, 10 m segments; td err: RMS of "
               f"td_k - true td and mean td_k from {args.settle:g} s after the first estimate (true td: middle image row's capture time "
