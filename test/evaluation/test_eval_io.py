@@ -5,7 +5,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import REPO, V1_01_GT
+from eval_helpers import REPO, V1_01_GT
 from td_vio_eval import io as tio
 
 EVALUATE = REPO / "scripts" / "evaluate"

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from conftest import V1_01_GT, write_tum, write_vins_csv
+from eval_helpers import V1_01_GT, write_tum, write_vins_csv
 from td_vio_eval import evaluate as tev
 from td_vio_eval import io as tio
 from td_vio_eval import metrics as tm

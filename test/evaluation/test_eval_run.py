@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import REPO, SHARED, SIM_CASE
+from eval_helpers import REPO, SHARED, SIM_CASE
 from td_vio_eval import benchmark as tbm
 from td_vio_eval import evaluate as tev
 from td_vio_eval import io as tio
