@@ -32,3 +32,22 @@ install(TARGETS td_vio_output td_vio_estimator_ros td_vio_estimator_nodelets
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(FILES nodelet_plugins_estimator.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY launch rviz cfg DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  # A simulated 20 s bag (+60 ms offset) for rosbag play.
+  set(TD_VIO_SIM_BAG ${TD_VIO_SIM_DATA}/ci_v1_01_gs_tdp060_bag)
+  add_custom_command(OUTPUT ${TD_VIO_SIM_BAG}/sim.bag
+    COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/td_vio_simulate
+            --scenario ${CMAKE_CURRENT_SOURCE_DIR}/config/sim/ci_v1_01_gs_tdp060.yaml --seed 0
+            --out ${TD_VIO_SIM_BAG} --quiet
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/config/sim/ci_v1_01_gs_tdp060.yaml ${TD_VIO_SIM_SOURCES}
+    COMMENT "td_vio: simulating ci_v1_01_gs_tdp060 as a bag")
+  add_custom_target(td_vio_sim_bag_ci_v1_01_gs_tdp060 DEPENDS ${TD_VIO_SIM_BAG}/sim.bag)
+  set(TD_VIO_ROS_TEST_DEPS td_vio_sim_bag_ci_v1_01_gs_tdp060 td_vio_nodelets td_vio_initialization_nodelets
+      td_vio_estimator_nodelets)
+
+  # rostest: euroc.launch with rosbag play: odometry, TF at t_k + td_k, ATE, files.
+  add_rostest(test/ros/euroc_launch.test
+    ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/euroc_launch
+    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
+endif()

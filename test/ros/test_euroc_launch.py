@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""rostest: the full td_vio graph (euroc.launch) on a simulated 20 s EuRoC-like
+bag with a +60 ms camera-IMU offset, played by rosbag play. Checks that
+odometry arrives, TF resolves at the corrected stamps t_k + td_k and matches
+the odometry, the recorded path's ATE is within the estimator's bounds, td is
+found, the other VINS-Mono topics arrive, and vins_result_no_loop.csv parses."""
+import os
+import sys
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+import tf2_ros
+from nav_msgs.msg import Odometry, Path
+from sensor_msgs.msg import PointCloud
+from visualization_msgs.msg import MarkerArray
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from vio_launch_checks import EstimatorRecorder, ate_rmse  # noqa: E402
+
+
+class EurocLaunchTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_euroc_launch")
+        cls.data = rospy.get_param("~data")
+        cls.out = rospy.get_param("~output_path")
+        cls.true_td = rospy.get_param("~true_td")
+        cls.rec = EstimatorRecorder()
+        for topic, cls_ in [("/vins_estimator/imu_propagate", Odometry), ("/vins_estimator/path", Path),
+                            ("/vins_estimator/camera_pose", Odometry),
+                            ("/vins_estimator/camera_pose_visual", MarkerArray),
+                            ("/vins_estimator/point_cloud", PointCloud), ("/vins_estimator/keyframe_pose", Odometry),
+                            ("/vins_estimator/keyframe_point", PointCloud), ("/vins_estimator/extrinsic", Odometry),
+                            ("/feature_tracker/feature", PointCloud)]:
+            cls.rec.count(topic, cls_)
+        cls.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
+        cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
+        # The bag is 20.5 s; the graph initialises after take-off, a few seconds in.
+        cls.started = cls.rec.wait_for_odometry(1, 60.0)
+        cls.rec.wait_until_quiet(4.0, 90.0)
+
+    def test_odometry_arrives(self):
+        self.assertTrue(self.started, "no odometry within 60 s")
+        # 10 Hz frames after initialisation (about 5 s into the 20 s bag).
+        self.assertGreater(len(self.rec.odometry), 100)
+        for _, _, _, child, frame, _ in self.rec.odometry:
+            self.assertEqual(frame, "world")
+            self.assertEqual(child, "body")
+
+    def test_stamps_are_corrected_times(self):
+        # Every td message (stamped t_k) has an odometry at t_k + td_k.
+        odom_stamps = np.array([o[0] for o in self.rec.odometry])
+        self.assertGreater(len(self.rec.td), 100)
+        for t_k, td in self.rec.td:
+            self.assertLess(np.min(np.abs(odom_stamps - (t_k + td))), 1e-6, "no odometry at t_k + td_k")
+        # The offset itself: the simulated +60 ms, within 5 ms after 10 s
+        # (the estimator's regression bound: td RMS < 5 ms after 10 s).
+        t0 = self.rec.td[0][0]
+        late = np.array([td for t, td in self.rec.td if t > t0 + 10.0 - 5.0])
+        self.assertGreater(len(late), 20)
+        self.assertLess(np.sqrt(np.mean((late - self.true_td) ** 2)), 0.005)
+
+    def test_tf_at_corrected_stamps(self):
+        checked = 0
+        for _, p, q, _, _, stamp in self.rec.odometry[::10]:
+            t = self.tf_buffer.lookup_transform("world", "body", stamp, rospy.Duration(1.0))
+            self.assertEqual(t.header.stamp, stamp)
+            tr, rot = t.transform.translation, t.transform.rotation
+            np.testing.assert_allclose([tr.x, tr.y, tr.z], p, atol=1e-9)
+            np.testing.assert_allclose(abs(np.dot([rot.x, rot.y, rot.z, rot.w], q)), 1.0, atol=1e-9)
+            self.tf_buffer.lookup_transform("world", "camera", stamp, rospy.Duration(1.0))
+            checked += 1
+        self.assertGreater(checked, 10)
+
+    def test_path_ate(self):
+        stamps = np.array([o[0] for o in self.rec.odometry])
+        p = np.array([o[1] for o in self.rec.odometry])
+        ate, n = ate_rmse(stamps, p, os.path.join(self.data, "groundtruth.tum"))
+        rospy.loginfo("ATE of the recorded path: %.4f m over %d poses", ate, n)
+        # The offline estimator's regression bound on the simulated 20 s flights
+        # (measured 0.004-0.006 m); message timing does not change the result.
+        self.assertGreater(n, 100)
+        self.assertLess(ate, 0.10)
+
+    def test_other_topics_arrive(self):
+        for topic, n in self.rec.counts.items():
+            self.assertGreater(n, 0, topic + " never arrived")
+        # IMU rate between frames: many more than odometry.
+        self.assertGreater(self.rec.counts["/vins_estimator/imu_propagate"], 5 * len(self.rec.odometry))
+
+    def test_vins_result_file(self):
+        path = os.path.join(self.out, "vins_result_no_loop.csv")
+        rows = [l.rstrip("\n") for l in open(path) if l.strip()]
+        self.assertGreater(len(rows), 100)
+        odom_ns = {round(o[0] * 1e9) for o in self.rec.odometry}
+        matched = 0
+        for r in rows:
+            fields = r.split(",")
+            self.assertEqual(len(fields), 12, r)  # 11 values and the trailing comma
+            self.assertEqual(fields[-1], "")
+            values = [float(f) for f in fields[:-1]]
+            self.assertTrue(all(np.isfinite(values)))
+            self.assertAlmostEqual(np.linalg.norm(values[4:8]), 1.0, delta=1e-4)
+            matched += any(abs(int(fields[0]) - t) <= 1000 for t in odom_ns)
+        self.assertGreater(matched, 0.95 * len(rows))
+
+
+if __name__ == "__main__":
+    rostest.rosrun("td_vio", "test_euroc_launch", EurocLaunchTest)
