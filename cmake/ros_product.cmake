@@ -51,3 +51,10 @@ if(CATKIN_ENABLE_TESTING)
     ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/euroc_launch
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
 endif()
+
+if(CATKIN_ENABLE_TESTING)
+  # rostest: dynamic_reconfigure shrinks and grows the window mid-run.
+  add_rostest(test/ros/reconfigure.test
+    ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/reconfigure
+    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
+endif()
