@@ -58,3 +58,10 @@ if(CATKIN_ENABLE_TESTING)
     ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/reconfigure
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
 endif()
+
+if(CATKIN_ENABLE_TESTING)
+  # rostest: rviz/td_vio.rviz under Xvfb; screenshots kept in test_output/rviz.
+  add_rostest(test/ros/rviz.test
+    ARGS data:=${TD_VIO_SIM_BAG} output_dir:=${CMAKE_BINARY_DIR}/test_output/rviz
+    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
+endif()

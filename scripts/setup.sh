@@ -26,6 +26,8 @@ APT_PACKAGES=(
   python3-colcon-library-path python3-colcon-metadata python3-colcon-defaults
   python3-venv python3-pip python3-pytest python3-numpy python3-scipy python3-yaml python3-opencv
   python3-rospy python3-genpy python3-sensor-msgs
+  python3-nav-msgs python3-visualization-msgs python3-tf2-geometry-msgs
+  rviz xvfb imagemagick
 )
 
 as_root() {

@@ -180,7 +180,7 @@ def write_vins_yaml(path, camera, rolling_shutter, readout_time, output_path="~/
     text += "# camera to IMU: R_b_c, p_b_c (EuRoC cam0 T_BS)\nestimate_extrinsic: 0\n"
     text += _cv_matrix("extrinsicRotation", R_b_c)
     text += _cv_matrix("extrinsicTranslation", p_b_c)
-    text += ("\nmax_cnt: 150\nmin_dist: 30\nfreq: 10\nF_threshold: 1.0\nshow_track: 0\n"
+    text += ("\nmax_cnt: 150\nmin_dist: 30\nfreq: 10\nF_threshold: 1.0\nshow_track: 1\n"
              "equalize: 1\nfisheye: 0\n\n"
              "max_solver_time: 0.04\nmax_num_iterations: 8\nkeyframe_parallax: 10.0\n\n"
              "acc_n: 0.08\ngyr_n: 0.004\nacc_w: 0.00004\ngyr_w: 2.0e-6\ng_norm: 9.81\n\n"
