@@ -3,7 +3,8 @@
 bag with a +60 ms camera-IMU offset, played by rosbag play. Checks that
 odometry arrives, TF resolves at the corrected stamps t_k + td_k and matches
 the odometry, the recorded path's ATE is within the estimator's bounds, td is
-found, the other VINS-Mono topics arrive, and vins_result_no_loop.csv parses."""
+found, the other VINS-Mono topics arrive, vins_result_no_loop.csv parses, and the
+features and initial state pass between the nodelets without copies."""
 import os
 import sys
 import unittest
@@ -14,6 +15,7 @@ import rostest
 import tf2_ros
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import PointCloud
+from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -35,11 +37,30 @@ class EurocLaunchTest(unittest.TestCase):
                             ("/vins_estimator/keyframe_point", PointCloud), ("/vins_estimator/extrinsic", Odometry),
                             ("/feature_tracker/feature", PointCloud)]:
             cls.rec.count(topic, cls_)
+        cls.addresses = {}
+        cls.address_subs = [rospy.Subscriber("/%s/address" % probe, String, cls._address, callback_args=probe,
+                                             queue_size=1000)
+                            for probe in ("frame_probe_a", "frame_probe_b", "state_probe_a", "state_probe_b")]
         cls.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
         cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
         # The bag is 20.5 s; the graph initialises after take-off, a few seconds in.
         cls.started = cls.rec.wait_for_odometry(1, 60.0)
         cls.rec.wait_until_quiet(4.0, 90.0)
+
+    @classmethod
+    def _address(cls, msg, probe):
+        stamp, address, _ = msg.data.split()
+        cls.addresses.setdefault(probe, {})[stamp] = address
+
+    def test_zero_copy_in_the_manager(self):
+        # Features and the initial state reach every nodelet of the manager as one object.
+        for a, b in (("frame_probe_a", "frame_probe_b"), ("state_probe_a", "state_probe_b")):
+            got_a, got_b = self.addresses.get(a, {}), self.addresses.get(b, {})
+            common = set(got_a) & set(got_b)
+            self.assertGreater(len(common), 0, a + " / " + b + ": nothing received")
+            for stamp in common:
+                self.assertEqual(got_a[stamp], got_b[stamp], "%s copied at %s" % (a, stamp))
+        self.assertGreater(len(self.addresses["frame_probe_a"]), 150)
 
     def test_odometry_arrives(self):
         self.assertTrue(self.started, "no odometry within 60 s")
