@@ -13,7 +13,8 @@
   <arg name="use_nodelets" default="true"/>
 
   <group if="$(arg use_nodelets)">
-    <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen">
+    <!-- required: a nodelet that cannot start (bad YAML) stops the launch. -->
+    <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen" required="true">
       <param name="num_worker_threads" value="4"/>
     </node>
     <node pkg="nodelet" type="nodelet" name="feature_tracker"
