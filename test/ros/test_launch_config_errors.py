@@ -1,0 +1,59 @@
+"""euroc.launch with a broken VINS-Mono YAML stops with a message naming the
+file and the key (or the missing file) instead of running without a pose."""
+import os
+import socket
+import subprocess
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SETUP = os.path.join(REPO, ".ws", "devel", "setup.bash")
+EUROC = os.path.join(REPO, "config", "euroc", "euroc_config.yaml")
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+def launch(config, timeout=60):
+    assert os.path.exists(SETUP), "build td_vio first (scripts/setup.sh): " + SETUP
+    port = free_port()
+    cmd = ("source %s && export ROS_MASTER_URI=http://localhost:%d && "
+           "exec roslaunch -p %d td_vio euroc.launch config_path:=%s" % (SETUP, port, port, config))
+    env = dict(os.environ, PATH="/usr/bin:/bin:" + os.environ.get("PATH", ""))
+    # Ends by itself when the required manager stops; the timeout catches a launch that runs on.
+    return subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+@pytest.mark.parametrize("key", ["image_topic", "imu_topic", "extrinsicRotation", "acc_n"])
+def test_missing_required_key_is_named(tmp_path, key):
+    bad = tmp_path / ("without_%s.yaml" % key)
+    lines = open(EUROC).read().splitlines(True)
+    kept = []
+    skipping = False
+    for line in lines:
+        # A matrix key spans the lines up to its data row.
+        if line.startswith(key + ":"):
+            skipping = "!!opencv-matrix" in line
+            continue
+        if skipping:
+            if line.startswith(" ") or line.startswith("\t"):
+                continue
+            skipping = False
+        kept.append(line)
+    bad.write_text("".join(kept))
+    r = launch(str(bad))
+    out = r.stdout + r.stderr
+    assert "missing required key '%s'" % key in out, out[-3000:]
+    assert str(bad) in out
+    assert "REQUIRED process" in out  # the launch stopped, not just one nodelet
+
+
+def test_missing_config_file_is_named(tmp_path):
+    missing = tmp_path / "no_such.yaml"
+    r = launch(str(missing))
+    out = r.stdout + r.stderr
+    assert str(missing) in out, out[-3000:]
+    assert "REQUIRED process" in out
