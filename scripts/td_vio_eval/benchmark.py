@@ -543,4 +543,6 @@ def main(argv=None):
     print()
     print(table)
     print(f"\nresults: {out}/results.md, results.csv, summary_*.png; per run: {out}/<case>/<mode>/*.png")
-    return 0 if all(r["status"] == "ok" for r in rows) else 1
+    # An estimator that never initialises is a result in the table; a crash or unreadable output is not.
+    broken = [r for r in rows if r["status"] not in ("ok", "no pose estimated")]
+    return 1 if broken else 0

@@ -37,7 +37,7 @@ def top_view(path, gt_evo, est_aligned, title, plane="xy", extra=None):
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(f"{title} ({plane[0]}-{plane[1]})", fontsize=9)
     return _save(fig, path)
 
 
