@@ -51,6 +51,7 @@ add_library(td_vio_ros
   src/ros/imu_conversions.cpp
   src/ros/feature_conversions.cpp
   src/ros/image_conversions.cpp
+  src/ros/nodelet_config.cpp
 )
 target_include_directories(td_vio_ros PUBLIC ${catkin_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_INCLUDE_DESTINATION})
 target_link_libraries(td_vio_ros PUBLIC td_vio_core ${catkin_LIBRARIES})

@@ -33,6 +33,7 @@
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/imu_conversions.h"
 #include "td_vio/ros/initial_state_conversions.h"
+#include "td_vio/ros/nodelet_config.h"
 
 #include <dynamic_reconfigure/server.h>
 #include <geometry_msgs/TransformStamped.h>
@@ -76,24 +77,15 @@ class EstimatorNodelet : public nodelet::Nodelet {
   void onInit() override {
     ros::NodeHandle& nh = getNodeHandle();
     ros::NodeHandle& pnh = getPrivateNodeHandle();
-    std::string config;
-    if (!pnh.getParam("config_file", config)) {
-      NODELET_FATAL("parameter %s/config_file (the VINS-Mono YAML) is not set", pnh.getNamespace().c_str());
-      ros::requestShutdown();
-      return;
-    }
     std::string imu_topic, output_path;
-    try {
+    const bool ok = ros_adapter::loadNodeletConfig(pnh, [&](const std::string& config) {
       options_ = EstimatorOptions::load(config);
       const YamlReader yaml(config);
       imu_topic = yaml.text("imu_topic");
       output_path = yaml.text("output_path");
       frustum_size_ = yaml.number("visualize_camera_size", 0.4);
-    } catch (const std::exception& e) {
-      NODELET_FATAL("%s", e.what());
-      ros::requestShutdown();
-      return;
-    }
+    });
+    if (!ok) return;
     pnh.param("output_path", output_path, output_path);
     estimator_ = std::make_unique<Estimator>(options_);
     try {

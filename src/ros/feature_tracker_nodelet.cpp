@@ -10,6 +10,7 @@
 #include "td_vio/frontend/feature_tracker.h"
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/image_conversions.h"
+#include "td_vio/ros/nodelet_config.h"
 
 #include <cv_bridge/cv_bridge.h>
 #include <nodelet/nodelet.h>
@@ -27,21 +28,11 @@ class FeatureTrackerNodelet : public nodelet::Nodelet {
   void onInit() override {
     ros::NodeHandle& nh = getNodeHandle();
     ros::NodeHandle& pnh = getPrivateNodeHandle();
-    std::string config;
-    if (!pnh.getParam("config_file", config)) {
-      NODELET_FATAL("parameter %s/config_file (the VINS-Mono YAML) is not set", pnh.getNamespace().c_str());
-      ros::requestShutdown();
-      return;
-    }
-    try {
-      const YamlReader yaml(config);
-      image_topic_ = yaml.text("image_topic");
+    const bool ok = ros_adapter::loadNodeletConfig(pnh, [this](const std::string& config) {
+      image_topic_ = YamlReader(config).text("image_topic");
       tracker_ = std::make_unique<FeatureTracker>(TrackerOptions::load(config), loadCamera(config));
-    } catch (const std::exception& e) {
-      NODELET_FATAL("%s", e.what());
-      ros::requestShutdown();
-      return;
-    }
+    });
+    if (!ok) return;
     frame_pub_ = pnh.advertise<FeatureFrame>("feature_frame", 100);
     cloud_pub_ = pnh.advertise<sensor_msgs::PointCloud>("feature", 100);
     image_pub_ = pnh.advertise<sensor_msgs::Image>("feature_img", 10);

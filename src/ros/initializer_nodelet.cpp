@@ -15,6 +15,7 @@
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/imu_conversions.h"
 #include "td_vio/ros/initial_state_conversions.h"
+#include "td_vio/ros/nodelet_config.h"
 
 #include <nodelet/nodelet.h>
 #include <pluginlib/class_list_macros.hpp>
@@ -33,21 +34,12 @@ class InitializerNodelet : public nodelet::Nodelet {
   void onInit() override {
     ros::NodeHandle& nh = getNodeHandle();
     ros::NodeHandle& pnh = getPrivateNodeHandle();
-    std::string config;
-    if (!pnh.getParam("config_file", config)) {
-      NODELET_FATAL("parameter %s/config_file (the VINS-Mono YAML) is not set", pnh.getNamespace().c_str());
-      ros::requestShutdown();
-      return;
-    }
     std::string imu_topic;
-    try {
+    const bool ok = ros_adapter::loadNodeletConfig(pnh, [&](const std::string& config) {
       options_ = InitializerOptions::load(config);
       imu_topic = YamlReader(config).text("imu_topic");
-    } catch (const std::exception& e) {
-      NODELET_FATAL("%s", e.what());
-      ros::requestShutdown();
-      return;
-    }
+    });
+    if (!ok) return;
     pnh.param("window_size", options_.window_size, options_.window_size);
     pnh.param("enable_td_search", options_.enable_td_search, options_.enable_td_search);
     pnh.param("enable_covariance_weighting", options_.enable_covariance_weighting,
