@@ -45,6 +45,8 @@ if(CATKIN_ENABLE_TESTING)
   add_custom_target(td_vio_sim_bag_ci_v1_01_gs_tdp060 DEPENDS ${TD_VIO_SIM_BAG}/sim.bag)
   set(TD_VIO_ROS_TEST_DEPS td_vio_sim_bag_ci_v1_01_gs_tdp060 td_vio_nodelets td_vio_initialization_nodelets
       td_vio_estimator_nodelets td_vio_test_nodelets)
+  # Built by the tests target too, so that colcon test (ctest) finds them.
+  add_dependencies(tests ${TD_VIO_ROS_TEST_DEPS})
 
   # rostest: euroc.launch with rosbag play: odometry, TF at t_k + td_k, ATE, files.
   add_rostest(test/ros/euroc_launch.test

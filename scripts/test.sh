@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Sets td_vio up and runs every test: the C++ gtests through catkin_make
 # run_tests (judged by catkin_test_results, since run_tests exits 0 on
-# failures), a colcon build of the package, and the Python tests under test/
+# failures), a colcon build of the package with colcon test on a cross-section,
+# and the Python tests under test/
 # with pytest. Exits non-zero when anything fails; the last line is the total.
 #
 #   bash scripts/test.sh
-#   TD_VIO_SKIP_COLCON=1 bash scripts/test.sh   # skip the colcon build check
+#   TD_VIO_SKIP_COLCON=1 bash scripts/test.sh   # skip the colcon build and test
 set -uo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -35,6 +36,20 @@ if [ "${TD_VIO_SKIP_COLCON:-0}" != "1" ]; then
         > "$CWS/colcon.log" 2>&1); then
     echo "td_vio tests: colcon build ok"
     colcon_ok=1
+    # colcon test on a cross-section (the full set ran above under catkin_make):
+    # a core gtest, the factor Jacobians and the whole launch on a simulated bag.
+    echo "td_vio tests: colcon test (vins_config, estimator factors, euroc.launch)"
+    rm -rf "$CWS/build/td_vio/test_results"
+    (cd "$CWS" && colcon test --packages-select td_vio --return-code-on-test-failure \
+        --ctest-args -R "gtest_test_vins_config|gtest_test_estimator_factors|rostest_euroc_launch" \
+        > "$CWS/colcon_test.log" 2>&1) || status=1
+    if (cd "$CWS" && colcon test-result --test-result-base build/td_vio/test_results); then
+      echo "td_vio tests: colcon test ok"
+    else
+      tail -n 40 "$CWS/colcon_test.log"
+      echo "td_vio tests: colcon test failed (log: $CWS/colcon_test.log)"
+      status=1
+    fi
   else
     tail -n 40 "$CWS/colcon.log"
     echo "td_vio tests: colcon build failed (log: $CWS/colcon.log)"
