@@ -376,13 +376,17 @@ def describe_machine():
 
 
 def describe_runner(runner):
-    """The commit the runner was built from is not recorded; give the repository's and the binary's time."""
+    """The commit the runner was built from is not recorded; give the repository's and the build's
+    time (the newest of the binary and its libraries)."""
     try:
         head = subprocess.run(["git", "-C", REPO, "log", "-1", "--format=%h %cI"], capture_output=True,
                               text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         head = "unknown commit"
-    built = time.strftime("%Y-%m-%d %H:%M", time.gmtime(os.path.getmtime(runner)))
+    import glob
+    lib_dir = os.path.dirname(os.path.dirname(os.path.realpath(runner)))
+    newest = max([os.path.getmtime(runner)] + [os.path.getmtime(f) for f in glob.glob(os.path.join(lib_dir, "lib*.so*"))])
+    built = time.strftime("%Y-%m-%d %H:%M", time.gmtime(newest))
     return f"repository at {head}, td_vio_run built {built} UTC"
 
 
