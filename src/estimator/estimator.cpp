@@ -320,6 +320,18 @@ void Estimator::solve(EstimatorOutput* out) {
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
+  // Only landmarks are eliminated. The automatic ordering also picks bias
+  // blocks (they have few neighbours), and the mixed block sizes then leave
+  // the Schur eliminator without any fixed size (d,d,d instead of 2,3,d).
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (auto& [id, l] : landmarks_)
+    if (used.count(id)) ordering->AddElementToGroup(l.p_w_f, 0);
+  for (auto& f : window_) {
+    ordering->AddElementToGroup(f->x, 1);
+    ordering->AddElementToGroup(f->b, 1);
+  }
+  ordering->AddElementToGroup(extrinsic_, 1);
+  so.linear_solver_ordering = ordering;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   so.max_num_iterations = opt_.max_num_iterations;
   so.max_solver_time_in_seconds = opt_.max_solver_time;
