@@ -58,6 +58,8 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_init_gtest(test_init_alignment test/initialization/test_visual_inertial_alignment.cpp)
   td_vio_init_gtest(test_init_time_offset test/initialization/test_time_offset_search.cpp)
   td_vio_init_gtest(test_init_initializer test/initialization/test_initializer.cpp)
+  td_vio_sim_dataset(ci_v1_03_rs30_td60)
+  add_dependencies(test_init_initializer td_vio_sim_ci_v1_03_rs30_td60)
   td_vio_init_gtest(test_init_april test/initialization/test_initializer_april.cpp)
   target_link_libraries(test_init_april td_vio_initialization_ros)
 

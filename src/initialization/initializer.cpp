@@ -36,6 +36,9 @@ InitializerOptions InitializerOptions::load(const std::string& yaml_path) {
   const YamlReader y(yaml_path);
   cv::cv2eigen(y.matrix("extrinsicRotation", 3, 3), o.R_b_c);
   cv::cv2eigen(y.matrix("extrinsicTranslation", 3, 1), o.p_b_c);
+  o.rolling_shutter = imu.rolling_shutter;
+  o.rolling_shutter_tr = imu.rolling_shutter_tr;
+  if (o.rolling_shutter) o.image_height = y.number("image_height");
   return o;
 }
 
@@ -51,6 +54,13 @@ bool Initializer::addImu(const ImuSample& s) { return accepted(imu_.push(s)); }
 void Initializer::addFrame(const TrackedFrame& frame) {
   if (frame.restart || (!window_.empty() && frame.stamp <= window_.back().stamp)) window_.clear();
   window_.push_back(frame);
+  if (opt_.rolling_shutter && opt_.rolling_shutter_tr > 0.0 && opt_.image_height > 0.0) {
+    // Row v was read (v / H - 1/2) * tr after the middle row: move the point
+    // back along its image velocity (first-order, as VINS-Mono's estimator does).
+    TrackedFrame& f = window_.back();
+    for (size_t i = 0; i < f.size() && i < f.velocity.size() && i < f.uv.size(); ++i)
+      f.xy[i] -= (f.uv[i].y() / opt_.image_height - 0.5) * opt_.rolling_shutter_tr * f.velocity[i];
+  }
   const size_t n = window_.size();
   if (n >= 3) {
     double par;

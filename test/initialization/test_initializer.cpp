@@ -1,7 +1,7 @@
 // The whole initialiser on simulated images through the real FeatureTracker:
 // every offset of the table, the InitialState timing contract (states
 // at t_k, camera at t_k + td by IMU propagation), the stationary start of
-// EuRoC V1_01, refusals and reset.
+// EuRoC V1_01, a rolling shutter, refusals and reset.
 #include "init_test_data.h"
 
 #include "td_vio/imu/propagation_cache.h"
@@ -146,6 +146,31 @@ TEST(Initializer, WaitsThroughTheStationaryStartOfV1_01) {
   const InitError e = evaluateInitialState(st, rec.gt, rec.td_true);
   EXPECT_TRUE(initSucceeded(e, rec.td_true))
       << "scale " << e.scale << " gravity " << e.gravity_deg << " v " << e.velocity << " td " << e.td;
+}
+
+// A rolling-shutter phone-like case (30 ms readout, +60 ms offset, fast V1_03
+// flight): with each observation moved to the middle row's time the window
+// fits one pose per image, and td is the middle row's offset; without the
+// correction the distorted SfM leaves the scale too uncertain to accept.
+TEST(Initializer, RollingShutterFlightWithRowCorrection) {
+  const InitRecording rec = loadSimulatorRun(init_test::simDir("ci_v1_03_rs30_td60"));
+  InitializerOptions opt = InitializerOptions::load(rec.config);
+  ASSERT_TRUE(opt.rolling_shutter);
+  ASSERT_NEAR(opt.rolling_shutter_tr, 0.030, 1e-9);
+  const double t_end = rec.frames.front().stamp + 12.0;
+  const ReplayOutcome r = replayInitializer(rec, opt, -1e300, t_end);
+  ASSERT_TRUE(r.initialised) << r.last_why_not;
+  const double td_mid = rec.td_true + 0.5 * opt.rolling_shutter_tr;
+  const InitError e = evaluateInitialState(r.state, rec.gt, td_mid);
+  std::printf("rolling shutter: after %.2f s, scale err %.3f, gravity %.2f deg, velocity %.3f m/s, td %+.4f (middle row %+.4f)\n",
+              r.t_init - rec.frames.front().stamp, e.scale, e.gravity_deg, e.velocity, r.state.td, td_mid);
+  EXPECT_TRUE(initSucceeded(e, td_mid)) << "scale " << e.scale << " gravity " << e.gravity_deg << " v "
+                                        << e.velocity << " td " << e.td;
+
+  opt.rolling_shutter = false;
+  const ReplayOutcome plain = replayInitializer(rec, opt, -1e300, t_end);
+  const bool plain_ok = plain.initialised && initSucceeded(evaluateInitialState(plain.state, rec.gt, td_mid), td_mid);
+  EXPECT_FALSE(plain_ok) << "the row correction is not needed on this flight: the test no longer shows it";
 }
 
 TEST(Initializer, RefusesWithTooFewFeaturesAndResets) {

@@ -41,13 +41,20 @@ struct InitializerOptions {
   // Refused (and retried on later frames) when the alignment's relative scale
   // standard deviation exceeds this: too little acceleration for the scale.
   double max_scale_sigma = 0.02;
+  // Rolling shutter (rolling_shutter, rolling_shutter_tr, image_height of the
+  // YAML): each observation is moved along its image velocity to the middle
+  // row's time, so that one pose per image fits the SfM; td is then the
+  // middle row's offset.
+  bool rolling_shutter = false;
+  double rolling_shutter_tr = 0.0;  // [s] readout of the whole frame
+  double image_height = 0.0;        // [px]
   ImuNoise noise;
   double g_norm = 9.81;
   Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();  // camera to body
   Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
 
-  // Extrinsics (extrinsicRotation, extrinsicTranslation), IMU noise, g_norm
-  // and td from a VINS-Mono YAML; the rest keeps its defaults.
+  // Extrinsics (extrinsicRotation, extrinsicTranslation), IMU noise, g_norm,
+  // td and the rolling shutter from a VINS-Mono YAML; the rest keeps its defaults.
   static InitializerOptions load(const std::string& yaml_path);
 };
 
