@@ -79,6 +79,7 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.num_keyframes = y.integer("num_keyframes", o.num_keyframes);
   o.num_recent = y.integer("num_recent_frames", o.num_recent);
   o.single_td = y.integer("single_td", 0) != 0;
+  o.prior_landmarks = y.integer("prior_landmarks", o.prior_landmarks);
   if (o.num_keyframes < 2 || o.num_recent < 1)
     throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
   if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
@@ -302,7 +303,8 @@ void Estimator::solve(EstimatorOutput* out) {
     if (opt_.estimate_td)
       problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->x, b->x);
   }
-  // Visual factors: triangulated landmarks seen at least twice.
+  // Visual factors: triangulated landmarks seen at least twice, or held by
+  // the prior (which already constrains them).
   std::map<int, int> count;
   for (const auto& f : window_)
     for (const auto& [id, xy] : f->obs) ++count[id];
@@ -311,7 +313,8 @@ void Estimator::solve(EstimatorOutput* out) {
   for (const auto& f : window_)
     for (const auto& [id, xy] : f->obs) {
       auto it = landmarks_.find(id);
-      if (it == landmarks_.end() || !it->second.triangulated || count[id] < 2) continue;
+      if (it == landmarks_.end() || !it->second.triangulated) continue;
+      if (count[id] < 2 && !inPrior(it->second)) continue;
       problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->x, extrinsic_,
                                it->second.p_w_f);
       used.insert(id);
@@ -323,9 +326,11 @@ void Estimator::solve(EstimatorOutput* out) {
   // Only landmarks are eliminated. The automatic ordering also picks bias
   // blocks (they have few neighbours), and the mixed block sizes then leave
   // the Schur eliminator without any fixed size (d,d,d instead of 2,3,d).
+  // Landmarks held by the prior share its residual and are not eliminated.
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
   for (auto& [id, l] : landmarks_)
-    if (used.count(id)) ordering->AddElementToGroup(l.p_w_f, 0);
+    if (inPrior(l)) ordering->AddElementToGroup(l.p_w_f, 1);
+    else if (used.count(id)) ordering->AddElementToGroup(l.p_w_f, 0);
   for (auto& f : window_) {
     ordering->AddElementToGroup(f->x, 1);
     ordering->AddElementToGroup(f->b, 1);
@@ -375,10 +380,30 @@ void Estimator::rejectOutliers() {
   }
   for (const auto& [id, e] : err)
     if (e.first / e.second > 3.0) bad.insert(id);
+  std::set<double*> from_prior;
+  for (int id : bad) {
+    auto it = landmarks_.find(id);
+    if (it != landmarks_.end() && inPrior(it->second)) from_prior.insert(it->second.p_w_f);
+  }
+  marginalizeFromPrior(from_prior);
   for (int id : bad) {
     landmarks_.erase(id);
     for (auto& f : window_) f->obs.erase(id);
   }
+}
+
+bool Estimator::inPrior(const Landmark& l) const { return prior_ && prior_->involves(l.p_w_f); }
+
+void Estimator::marginalizeFromPrior(const std::set<double*>& blocks) {
+  if (!prior_ || blocks.empty()) return;
+  std::set<double*> drop;
+  for (double* b : blocks)
+    if (prior_->involves(b)) drop.insert(b);
+  if (drop.empty()) return;
+  auto m = std::make_shared<Marginalization>();
+  m->addFactor(std::make_unique<MarginalizationFactor>(prior_), nullptr, prior_->keptBlocks(), drop);
+  if (m->marginalize()) prior_ = m;
+  else prior_.reset();
 }
 
 std::string Estimator::checkFailure(const NavState& before) const {
@@ -412,7 +437,14 @@ void Estimator::marginalizeOldest() {
       m->addFactor(std::make_unique<TimeOffsetFactor>(f1->stamp - f0->stamp, sigmaO()), nullptr, {f0->x, f1->x},
                    {f0->x});
   }
-  // The oldest frame's own observations are dropped, not marginalised. With
+  // The oldest frame's observations of the prior's landmarks (and of up to
+  // prior_landmarks new ones with the longest tracks) are marginalised with
+  // it: the landmarks stay in the prior as world points, so the window keeps
+  // what the leaving keyframe saw about their positions, and through them
+  // the gauge, attitude and scale of the window's history, counting every
+  // observation once. A landmark leaves the prior (marginalised) when the
+  // window no longer sees it. Its other observations stay in the window.
+  // The oldest frame's other observations are dropped, not marginalised. With
   // world-point landmarks, marginalising a landmark with all its observations
   // and then using the same observations again would count each of them
   // twice (VINS-Mono's inverse depths re-anchor instead), and holding the
@@ -425,6 +457,27 @@ void Estimator::marginalizeOldest() {
   if (opt_.estimate_td && window_.size() > 1) {
     Frame* f1 = window_[1].get();
     m->addFactor(std::make_unique<FrameTdPrior>(f1->td(), opt_.td_anchor_sigma), nullptr, {f1->x}, {});
+  }
+  if (opt_.prior_landmarks > 0 && window_.size() > 1) {
+    std::map<int, int> later;  // observations after the oldest frame
+    for (size_t k = 1; k < window_.size(); ++k)
+      for (const auto& [id, xy] : window_[k]->obs) ++later[id];
+    std::vector<std::pair<int, int>> fresh;  // (-later count, id)
+    std::vector<int> anchors;
+    int held = 0;
+    for (const auto& [id, l] : landmarks_) held += inPrior(l) ? 1 : 0;
+    for (const auto& [id, xy] : f0->obs) {
+      auto it = landmarks_.find(id);
+      if (it == landmarks_.end() || !it->second.triangulated || later[id] == 0) continue;
+      if (inPrior(it->second)) anchors.push_back(id);
+      else if (later[id] >= 2) fresh.emplace_back(-later[id], id);
+    }
+    std::sort(fresh.begin(), fresh.end());
+    for (size_t i = 0; i < fresh.size() && held < opt_.prior_landmarks; ++i, ++held) anchors.push_back(fresh[i].second);
+    const double w = opt_.focal / 1.5;
+    for (int id : anchors)
+      m->addFactor(std::make_unique<ReprojectionFactor>(f0->obs.at(id), f0->prop, w), loss_.get(),
+                   {f0->x, extrinsic_, landmarks_.at(id).p_w_f}, {f0->x});
   }
   if (m->marginalize()) {
     prior_ = m;
@@ -443,6 +496,10 @@ void Estimator::pruneLandmarks() {
   std::set<int> seen;
   for (const auto& f : window_)
     for (const auto& [id, xy] : f->obs) seen.insert(id);
+  std::set<double*> unseen;
+  for (auto& [id, l] : landmarks_)
+    if (!seen.count(id) && inPrior(l)) unseen.insert(l.p_w_f);
+  marginalizeFromPrior(unseen);
   for (auto it = landmarks_.begin(); it != landmarks_.end();) {
     if (seen.count(it->first)) {
       ++it;

@@ -89,14 +89,16 @@ TEST(RunnerRealData, AprilBagsWithAndWithoutOffset) {
   const Result c0 = run("april_c0.bag", 0.0);
   const Result c60 = run("april_c+60.bag", 0.060);
   // The run is deterministic (iteration limit, one thread); measured on the
-  // reference machine: 0.096 m and 0.110 m, td errors median ~1 ms, p95 ~4 ms.
-  // The bounds leave ~30 % for floating-point differences across machines.
+  // reference machine: 0.032 m and 0.027 m, td errors median 0.8 ms, p95
+  // 3.6 ms. Changes of the solver's floating-point order (block ordering)
+  // moved the ATE by up to 0.015 m before the prior kept landmarks; the
+  // bounds leave ~40 % for such differences across machines.
   EXPECT_GT(c0.poses, 1300u);  // the 1.1 s without features is survived without a reset
   EXPECT_GT(c60.poses, 1300u);
-  EXPECT_LT(c0.ate, 0.12);
-  EXPECT_LT(c60.ate, 0.14);
-  EXPECT_LT(c0.td_median_err, 0.003);
-  EXPECT_LT(c60.td_median_err, 0.003);
-  EXPECT_LT(c0.td_p95_err, 0.008);
-  EXPECT_LT(c60.td_p95_err, 0.008);
+  EXPECT_LT(c0.ate, 0.045);
+  EXPECT_LT(c60.ate, 0.045);
+  EXPECT_LT(c0.td_median_err, 0.002);
+  EXPECT_LT(c60.td_median_err, 0.002);
+  EXPECT_LT(c0.td_p95_err, 0.006);
+  EXPECT_LT(c60.td_p95_err, 0.006);
 }

@@ -19,6 +19,7 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,9 @@ struct EstimatorOptions {
   int min_tracked_for_keyframe = 20;
   double focal = 460.0;             // residual weight: focal / 1.5 on the normalised plane
   int num_threads = 2;
+  // Landmarks kept in the marginalisation prior with the leaving keyframes'
+  // observations of them (0: the leaving keyframe's observations are dropped).
+  int prior_landmarks = 20;
 
   // VINS-Mono keys (estimate_td, td, rolling_shutter(_tr), estimate_extrinsic,
   // extrinsicRotation/Translation, acc_n.., g_norm, max_solver_time,
@@ -143,6 +147,9 @@ class Estimator {
   void marginalizeOldest();
   void dropFrame(size_t index);
   void pruneLandmarks();
+  bool inPrior(const Landmark& l) const;
+  // Eliminates blocks (landmarks leaving the window) from the prior alone.
+  void marginalizeFromPrior(const std::set<double*>& blocks);
   NavState stateOf(const Frame& f) const;
   double sigmaO() const;
   void fillOutput(EstimatorOutput* out) const;
