@@ -49,6 +49,8 @@ struct EstimatorOptions {
   // Landmarks kept in the marginalisation prior with the leaving keyframes'
   // observations of them (0: the leaving keyframe's observations are dropped).
   int prior_landmarks = 20;
+  // Ceres' relative cost change that ends a solve before max_num_iterations.
+  double function_tolerance = 1e-4;
 
   // VINS-Mono keys (estimate_td, td, rolling_shutter(_tr), estimate_extrinsic,
   // extrinsicRotation/Translation, acc_n.., g_norm, max_solver_time,
