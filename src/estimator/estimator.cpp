@@ -81,6 +81,7 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.single_td = y.integer("single_td", 0) != 0;
   o.prior_landmarks = y.integer("prior_landmarks", o.prior_landmarks);
   o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
+  o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
   if (o.num_keyframes < 2 || o.num_recent < 1)
     throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
   if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
@@ -343,6 +344,9 @@ void Estimator::solve(EstimatorOutput* out) {
   // With the landmarks in the prior the window converges in 3-4 iterations;
   // the rest only move poorly observed landmark depths (mm-level poses).
   so.function_tolerance = opt_.function_tolerance;
+  // Levenberg-Marquardt starts with little damping: the prior holds the
+  // gauge, and Ceres' default (1e4) spends the first iterations growing it.
+  so.initial_trust_region_radius = opt_.initial_trust_region_radius;
   so.max_solver_time_in_seconds = opt_.max_solver_time;
   so.num_threads = opt_.num_threads;
   so.minimizer_progress_to_stdout = false;

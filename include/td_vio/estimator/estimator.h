@@ -51,6 +51,7 @@ struct EstimatorOptions {
   int prior_landmarks = 20;
   // Ceres' relative cost change that ends a solve before max_num_iterations.
   double function_tolerance = 1e-4;
+  double initial_trust_region_radius = 1e6;  // Levenberg-Marquardt's first 1/damping
 
   // VINS-Mono keys (estimate_td, td, rolling_shutter(_tr), estimate_extrinsic,
   // extrinsicRotation/Translation, acc_n.., g_norm, max_solver_time,
