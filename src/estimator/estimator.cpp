@@ -97,6 +97,8 @@ struct Estimator::Frame {
   bool promoted = false;  // left the recent zone as a keyframe
   double x[kFrameSize];  // p, q, v, td
   double b[kBiasSize];   // ba, bg
+  double* sx = x;        // where the solver keeps x and b during a solve
+  double* sb = b;
   double td() const { return x[kFrameTd]; }
   std::shared_ptr<Preintegration> pre_in;  // from the previous window frame to this one
   std::vector<ImuSample> imu_in;           // its readings, kept for merging
@@ -187,7 +189,7 @@ bool Estimator::buildCache(Frame* f) {
 }
 
 void Estimator::updatePropagation() {
-  for (auto& f : window_) f->prop->update(f->x, f->b, g_w_);
+  for (auto& f : window_) f->prop->update(f->sx, f->sb, g_w_);
 }
 
 void Estimator::initialize(const InitialState& init, const std::vector<TrackedFrame>& frames) {
@@ -278,6 +280,54 @@ void Estimator::triangulate() {
 }
 
 void Estimator::solve(EstimatorOutput* out) {
+  // Visual factors: triangulated landmarks seen at least twice, or held by
+  // the prior (which already constrains them).
+  std::map<int, int> count;
+  for (const auto& f : window_)
+    for (const auto& [id, xy] : f->obs) ++count[id];
+  std::set<int> used;
+  for (const auto& f : window_)
+    for (const auto& [id, xy] : f->obs) {
+      auto it = landmarks_.find(id);
+      if (it == landmarks_.end() || !it->second.triangulated) continue;
+      if (count[id] < 2 && !inPrior(it->second)) continue;
+      used.insert(id);
+    }
+  solve_landmarks_ = static_cast<int>(used.size());
+
+  // The solve works on copies of the states in one buffer, laid out in window
+  // order (frames, extrinsic, the prior's landmarks, the others by id). Ceres
+  // orders blocks within an elimination group by address, so this keeps the
+  // arithmetic, and the result, independent of where the heap put the states.
+  std::vector<double*> blocks;
+  std::vector<int> sizes;
+  std::map<const double*, size_t> offset;
+  size_t total = 0;
+  auto place = [&](double* p, int n) {
+    if (offset.count(p)) return;
+    offset[p] = total;
+    blocks.push_back(p);
+    sizes.push_back(n);
+    total += n;
+  };
+  for (auto& f : window_) {
+    place(f->x, kFrameSize);
+    place(f->b, kBiasSize);
+  }
+  place(extrinsic_, 7);
+  for (auto& [id, l] : landmarks_)
+    if (inPrior(l)) place(l.p_w_f, 3);
+  if (prior_)
+    for (size_t i = 0; i < prior_->keptBlocks().size(); ++i) place(prior_->keptBlocks()[i], prior_->keptSizes()[i]);
+  for (int id : used) place(landmarks_.at(id).p_w_f, 3);
+  std::vector<double> buffer(total);
+  for (size_t i = 0; i < blocks.size(); ++i) std::copy(blocks[i], blocks[i] + sizes[i], buffer.data() + offset[blocks[i]]);
+  auto at = [&](const double* p) { return buffer.data() + offset.at(p); };
+  for (auto& f : window_) {
+    f->sx = at(f->x);
+    f->sb = at(f->b);
+  }
+
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -287,41 +337,35 @@ void Estimator::solve(EstimatorOutput* out) {
   ceres::Problem problem(po);
 
   for (auto& f : window_) {
-    problem.AddParameterBlock(f->x, kFrameSize, opt_.estimate_td ? frame_manifold_.get() : frame_manifold_fixed_td_.get());
-    problem.AddParameterBlock(f->b, kBiasSize);
+    problem.AddParameterBlock(f->sx, kFrameSize, opt_.estimate_td ? frame_manifold_.get() : frame_manifold_fixed_td_.get());
+    problem.AddParameterBlock(f->sb, kBiasSize);
   }
-  problem.AddParameterBlock(extrinsic_, 7, pose_manifold_.get());
-  if (opt_.estimate_extrinsic == 0) problem.SetParameterBlockConstant(extrinsic_);
+  double* ext = at(extrinsic_);
+  problem.AddParameterBlock(ext, 7, pose_manifold_.get());
+  if (opt_.estimate_extrinsic == 0) problem.SetParameterBlockConstant(ext);
 
-  if (prior_) problem.AddResidualBlock(new MarginalizationFactor(prior_), nullptr, prior_->keptBlocks());
+  if (prior_) {
+    std::vector<double*> kept;
+    for (double* b : prior_->keptBlocks()) kept.push_back(at(b));
+    problem.AddResidualBlock(new MarginalizationFactor(prior_), nullptr, kept);
+  }
   for (size_t k = 1; k < window_.size(); ++k) {
     Frame* a = window_[k - 1].get();
     Frame* b = window_[k].get();
     if (b->pre_in && b->pre_in->dt() < 10.0) {
       const NavState xa = stateOf(*a);
       if (b->pre_in->needsRepropagation(xa.ba, xa.bg)) b->pre_in->repropagate(xa.ba, xa.bg);
-      problem.AddResidualBlock(new ImuFactor(b->pre_in, g_w_), nullptr, a->x, a->b, b->x, b->b);
+      problem.AddResidualBlock(new ImuFactor(b->pre_in, g_w_), nullptr, a->sx, a->sb, b->sx, b->sb);
     }
     if (opt_.estimate_td)
-      problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->x, b->x);
+      problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->sx, b->sx);
   }
-  // Visual factors: triangulated landmarks seen at least twice, or held by
-  // the prior (which already constrains them).
-  std::map<int, int> count;
-  for (const auto& f : window_)
-    for (const auto& [id, xy] : f->obs) ++count[id];
   const double w = opt_.focal / 1.5;
-  std::set<int> used;
   for (const auto& f : window_)
-    for (const auto& [id, xy] : f->obs) {
-      auto it = landmarks_.find(id);
-      if (it == landmarks_.end() || !it->second.triangulated) continue;
-      if (count[id] < 2 && !inPrior(it->second)) continue;
-      problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->x, extrinsic_,
-                               it->second.p_w_f);
-      used.insert(id);
-    }
-  solve_landmarks_ = static_cast<int>(used.size());
+    for (const auto& [id, xy] : f->obs)
+      if (used.count(id))
+        problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->sx, ext,
+                                 at(landmarks_.at(id).p_w_f));
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
@@ -329,15 +373,14 @@ void Estimator::solve(EstimatorOutput* out) {
   // blocks (they have few neighbours), and the mixed block sizes then leave
   // the Schur eliminator without any fixed size (d,d,d instead of 2,3,d).
   // Landmarks held by the prior share its residual and are not eliminated.
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto& [id, l] : landmarks_)
-    if (inPrior(l)) ordering->AddElementToGroup(l.p_w_f, 1);
-    else if (used.count(id)) ordering->AddElementToGroup(l.p_w_f, 0);
-  for (auto& f : window_) {
-    ordering->AddElementToGroup(f->x, 1);
-    ordering->AddElementToGroup(f->b, 1);
+  std::set<const double*> eliminate;
+  for (int id : used) {
+    const Landmark& l = landmarks_.at(id);
+    if (!inPrior(l)) eliminate.insert(l.p_w_f);
   }
-  ordering->AddElementToGroup(extrinsic_, 1);
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (double* b : blocks)
+    if (problem.HasParameterBlock(at(b))) ordering->AddElementToGroup(at(b), eliminate.count(b) ? 0 : 1);
   so.linear_solver_ordering = ordering;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   so.max_num_iterations = opt_.max_num_iterations;
@@ -360,6 +403,14 @@ void Estimator::solve(EstimatorOutput* out) {
     out->iterations = static_cast<int>(summary.iterations.size());
     out->evaluation_ms = 1e3 * (summary.residual_evaluation_time_in_seconds + summary.jacobian_evaluation_time_in_seconds);
     out->linear_solver_ms = 1e3 * summary.linear_solver_time_in_seconds;
+  }
+  for (size_t i = 0; i < blocks.size(); ++i) {
+    const double* src = buffer.data() + offset[blocks[i]];
+    std::copy(src, src + sizes[i], blocks[i]);
+  }
+  for (auto& f : window_) {
+    f->sx = f->x;
+    f->sb = f->b;
   }
   updatePropagation();
 }
