@@ -40,6 +40,34 @@ class FrameTdPrior : public ceres::SizedCostFunction<1, 11> {
   double mean_, w_;
 };
 
+// The gauge of visual-inertial odometry (position and yaw, unobservable) held
+// at the first window frame's values: linear in the tangent space at the
+// given pose, which is all the marginalisation prior it seeds uses.
+class FrameGaugePrior : public ceres::SizedCostFunction<4, 11> {
+ public:
+  FrameGaugePrior(const double* x0, double sigma_p, double sigma_yaw)
+      : p0_(x0 + kFrameP), q0_(Eigen::Map<const Quaterniond>(x0 + kFrameQ).normalized()),
+        w_p_(1.0 / sigma_p), w_yaw_(1.0 / sigma_yaw) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    const Vector3d dtheta = math::logQuat(q0_.conjugate() * Eigen::Map<const Quaterniond>(p[0] + kFrameQ).normalized());
+    const Eigen::RowVector3d yaw_row = q0_.toRotationMatrix().row(2);  // world z of a right perturbation
+    Eigen::Map<Vector3d>{r} = w_p_ * (Vector3d(p[0] + kFrameP) - p0_);
+    r[3] = w_yaw_ * yaw_row.dot(dtheta);
+    if (J && J[0]) {
+      Eigen::Map<Eigen::Matrix<double, 4, 11, Eigen::RowMajor>> Jm(J[0]);
+      Jm.setZero();
+      Jm.block<3, 3>(0, kFrameP) = w_p_ * Matrix3d::Identity();
+      Jm.block<1, 3>(3, kFrameQ) = w_yaw_ * yaw_row;
+    }
+    return true;
+  }
+
+ private:
+  Vector3d p0_;
+  Quaterniond q0_;
+  double w_p_, w_yaw_;
+};
+
 double nowMs() {
   return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -82,6 +110,7 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.prior_landmarks = y.integer("prior_landmarks", o.prior_landmarks);
   o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
+  o.gauge_prior = y.integer("gauge_prior", o.gauge_prior ? 1 : 0) != 0;
   if (o.num_keyframes < 2 || o.num_recent < 1)
     throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
   if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
@@ -228,6 +257,14 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
   if (initialized_) {
     updatePropagation();
     triangulate();
+    // Until keyframes leave, nothing but damping would hold the gauge; the
+    // prior carries it on through the landmarks it keeps.
+    if (opt_.gauge_prior) {
+      auto m = std::make_shared<Marginalization>();
+      Frame* f0 = window_.front().get();
+      m->addFactor(std::make_unique<FrameGaugePrior>(f0->x, 1e-3, 1e-3), nullptr, {f0->x}, {});
+      if (m->marginalize()) prior_ = m;
+    }
   } else {
     failure_ = "initial state has fewer than 2 frames with IMU around them";
   }

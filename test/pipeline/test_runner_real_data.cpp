@@ -89,14 +89,14 @@ TEST(RunnerRealData, AprilBagsWithAndWithoutOffset) {
   const Result c0 = run("april_c0.bag", 0.0);
   const Result c60 = run("april_c+60.bag", 0.060);
   // The run is deterministic (iteration limit, one thread); measured on the
-  // reference machine: 0.032 m and 0.027 m, td errors median 0.8 ms, p95
-  // 3.6 ms. Changes of the solver's floating-point order (block ordering)
-  // moved the ATE by up to 0.015 m before the prior kept landmarks; the
-  // bounds leave ~40 % for such differences across machines.
+  // reference machine: 0.014 m and 0.015 m, td errors median 0.8 ms, p95
+  // 3.5 ms. Changes of the solver's floating-point order moved the ATE by up
+  // to 0.006 m; the bounds leave about twice that for differences across
+  // machines and compilers.
   EXPECT_GT(c0.poses, 1300u);  // the 1.1 s without features is survived without a reset
   EXPECT_GT(c60.poses, 1300u);
-  EXPECT_LT(c0.ate, 0.045);
-  EXPECT_LT(c60.ate, 0.045);
+  EXPECT_LT(c0.ate, 0.027);
+  EXPECT_LT(c60.ate, 0.027);
   EXPECT_LT(c0.td_median_err, 0.002);
   EXPECT_LT(c60.td_median_err, 0.002);
   EXPECT_LT(c0.td_p95_err, 0.006);
