@@ -100,21 +100,25 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   return r;
 }
 
+// Measured (deterministic): ATE 0.007, 0.007 and 0.006 m, td RMS 0.7 ms;
+// bounds at about 4x and 3x for compiler and platform differences.
+constexpr double kMaxAte = 0.03, kMaxTdRms = 0.002;
+
 }  // namespace
 
 TEST(Pipeline, SimulatedFlightWithoutOffset) {
   const RunResult r = run("ci_v1_01_gs_td0", true);
   EXPECT_GT(r.estimated, 100);
   EXPECT_EQ(r.resets, 0);
-  EXPECT_LT(r.ate, 0.10);
+  EXPECT_LT(r.ate, kMaxAte);
 }
 
 TEST(Pipeline, SimulatedFlightWith60msOffset) {
   const RunResult r = run("ci_v1_01_gs_tdp060", true);
   EXPECT_GT(r.estimated, 100);
   EXPECT_EQ(r.resets, 0);
-  EXPECT_LT(r.ate, 0.10);
-  EXPECT_LT(r.td_rms_after_10s, 0.005);
+  EXPECT_LT(r.ate, kMaxAte);
+  EXPECT_LT(r.td_rms_after_10s, kMaxTdRms);
 }
 
 // The whole chain: the paper's initialiser finds scale, gravity and the 60 ms
@@ -123,6 +127,6 @@ TEST(Pipeline, SimulatedFlightWithInitializer) {
   const RunResult r = run("ci_v1_01_gs_tdp060", true, true);
   EXPECT_GT(r.estimated, 80);
   EXPECT_EQ(r.resets, 0);
-  EXPECT_LT(r.ate, 0.10);
-  EXPECT_LT(r.td_rms_after_10s, 0.005);
+  EXPECT_LT(r.ate, kMaxAte);
+  EXPECT_LT(r.td_rms_after_10s, kMaxTdRms);
 }
