@@ -540,6 +540,8 @@ void Estimator::marginalizeOldest() {
   // the gauge, attitude and scale of the window's history, counting every
   // observation once. A landmark leaves the prior (marginalised) when the
   // window no longer sees it. Its other observations stay in the window.
+  // The prior's landmarks share its residual, so the Schur step cannot
+  // eliminate them: each adds 3 to the reduced system, hence the cap.
   // The oldest frame's other observations are dropped, not marginalised. With
   // world-point landmarks, marginalising a landmark with all its observations
   // and then using the same observations again would count each of them
