@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <set>
+#include <sstream>
 
 namespace td_vio {
 
@@ -476,6 +477,7 @@ void Estimator::rejectOutliers() {
   }
   for (const auto& [id, e] : err)
     if (e.first / e.second > 3.0) bad.insert(id);
+  rejected_landmarks_ = static_cast<int>(bad.size());
   std::set<double*> from_prior;
   for (int id : bad) {
     auto it = landmarks_.find(id);
@@ -511,6 +513,26 @@ std::string Estimator::checkFailure(const NavState& before) const {
     return "rotation jumped by more than 50 deg in one frame";
   if (!x.p_w_b.allFinite() || !x.v_w_b.allFinite()) return "state is not finite";
   if (std::abs(window_.back()->td()) > 0.3) return "time offset estimate beyond 300 ms";
+  // The estimate left the images behind (a burst of wrong IMU data, a
+  // diverging solve): most landmarks stop fitting at once, or none of the
+  // newest frame's many tracked features does. Bias and jump checks alone
+  // let such a run drift off for metres without a word.
+  if (solve_landmarks_ >= 30 && rejected_landmarks_ > solve_landmarks_ / 2) {
+    std::ostringstream ss;
+    ss << rejected_landmarks_ << " of " << solve_landmarks_ << " landmarks stopped fitting the estimate in one solve";
+    return ss.str();
+  }
+  const Frame& newest = *window_.back();
+  int fitting = 0;
+  for (const auto& [id, xy] : newest.obs) {
+    auto it = landmarks_.find(id);
+    fitting += it != landmarks_.end() && it->second.triangulated;
+  }
+  if (newest.obs.size() >= 50 && fitting < 5 && window_.size() >= static_cast<size_t>(opt_.num_keyframes)) {
+    std::ostringstream ss;
+    ss << "only " << fitting << " of the newest frame's " << newest.obs.size() << " tracked features fit the estimate";
+    return ss.str();
+  }
   return "";
 }
 
