@@ -30,7 +30,7 @@ TrajectoryWriter::TrajectoryWriter(const std::string& dir) : dir_(dir.empty() ? 
   open(&timing_, dir_ + "/timing.csv");
   tum_ << "# timestamp(s) tx ty tz qx qy qz qw  (td_vio: body pose at the corrected image time t_k + td_k)\n";
   td_bias_ << "#stamp_s,t_corrected_s,td_s,bax,bay,baz,bgx,bgy,bgz,keyframe\n";
-  timing_ << "#stamp_s,solve_ms,marginalization_ms,iterations,landmarks\n";
+  timing_ << "#stamp_s,solve_ms,marginalization_ms,iterations,landmarks,evaluation_ms,linear_solver_ms\n";
   tum_.flush();
   td_bias_.flush();
   timing_.flush();
@@ -50,7 +50,8 @@ void TrajectoryWriter::write(const EstimatorOutput& o) {
            << o.state.ba.x() << "," << o.state.ba.y() << "," << o.state.ba.z() << "," << o.state.bg.x() << ","
            << o.state.bg.y() << "," << o.state.bg.z() << "," << o.keyframe << "\n";
   timing_ << std::fixed << std::setprecision(9) << o.stamp << "," << std::setprecision(3) << o.solve_ms << ","
-          << o.marginalization_ms << "," << o.iterations << "," << o.landmarks << "\n";
+          << o.marginalization_ms << "," << o.iterations << "," << o.landmarks << "," << o.evaluation_ms << ","
+          << o.linear_solver_ms << "\n";
   vins_.flush();
   tum_.flush();
   td_bias_.flush();

@@ -165,7 +165,9 @@ class EstimatorNodelet : public nodelet::Nodelet {
       return;
     }
     if (r == ImuPushResult::kAcceptedAfterGap)
-      NODELET_WARN_THROTTLE(2.0, "IMU gap before the reading at %.6f", s.t);
+      NODELET_WARN("IMU gap of %.3f s before the reading at %.6f: bridged by interpolation (the estimator "
+                   "resets if the images stop fitting)", s.t - last_imu_t_, s.t);
+    last_imu_t_ = s.t;
     propagate(s);
     processQueue();
   }
@@ -369,6 +371,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
   double last_keyframe_stamp_ = -1.0;
   double frustum_size_ = 0.4;
   bool propagating_ = false;
+  double last_imu_t_ = 0.0;
   EstimatorOutput last_;
   ImuDelta delta_;
   nav_msgs::Path path_;
