@@ -67,3 +67,19 @@ if(CATKIN_ENABLE_TESTING)
     ARGS data:=${TD_VIO_SIM_BAG} output_dir:=${CMAKE_BINARY_DIR}/test_output/rviz
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
 endif()
+
+if(CATKIN_ENABLE_TESTING)
+  # rostest: a burst of wrong IMU data mid-flight; detected, re-initialised, accurate again.
+  set(TD_VIO_FAULT_BAG ${TD_VIO_SIM_DATA}/ci_v1_01_gs_tdp060_imu_burst.bag)
+  add_custom_command(OUTPUT ${TD_VIO_FAULT_BAG}
+    COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_fault_bag.py
+            ${TD_VIO_SIM_BAG}/sim.bag ${TD_VIO_FAULT_BAG} --start 10.0 --duration 0.5
+    DEPENDS ${TD_VIO_SIM_BAG}/sim.bag ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_fault_bag.py
+    COMMENT "td_vio: bag with an IMU burst")
+  add_custom_target(td_vio_fault_bag DEPENDS ${TD_VIO_FAULT_BAG})
+  add_dependencies(tests td_vio_fault_bag)
+  add_rostest(test/ros/fault_recovery.test
+    ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${TD_VIO_FAULT_BAG}
+         output_path:=${CMAKE_BINARY_DIR}/test_output/fault_recovery
+    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} td_vio_fault_bag)
+endif()
