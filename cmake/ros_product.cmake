@@ -48,22 +48,41 @@ if(CATKIN_ENABLE_TESTING)
   # Built by the tests target too, so that colcon test (ctest) finds them.
   add_dependencies(tests ${TD_VIO_ROS_TEST_DEPS})
 
+  # A rostest of test/ros/<name>.test with its arguments written into a small
+  # wrapper launch file in the build tree: rostest names its targets and
+  # result files after the arguments, and with paths in them the names grow
+  # beyond what the file system takes.
+  function(td_vio_rostest name)
+    cmake_parse_arguments(_t "" "" "ARGS;DEPENDENCIES" ${ARGN})
+    set(_args "")
+    foreach(kv ${_t_ARGS})
+      string(REPLACE ":=" ";" _kv "${kv}")
+      list(GET _kv 0 _key)
+      list(GET _kv 1 _value)
+      string(APPEND _args "    <arg name=\"${_key}\" value=\"${_value}\"/>\n")
+    endforeach()
+    set(_wrapper ${PROJECT_BINARY_DIR}/rostest/${name}.test)
+    file(WRITE ${_wrapper}
+      "<launch>\n  <include file=\"${CMAKE_CURRENT_SOURCE_DIR}/test/ros/${name}.test\">\n${_args}  </include>\n</launch>\n")
+    add_rostest(${_wrapper} DEPENDENCIES ${_t_DEPENDENCIES})
+  endfunction()
+
   # rostest: euroc.launch with rosbag play: odometry, TF at t_k + td_k, ATE, files.
-  add_rostest(test/ros/euroc_launch.test
+  td_vio_rostest(euroc_launch
     ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/euroc_launch
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
 endif()
 
 if(CATKIN_ENABLE_TESTING)
   # rostest: dynamic_reconfigure shrinks and grows the window mid-run.
-  add_rostest(test/ros/reconfigure.test
+  td_vio_rostest(reconfigure
     ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/reconfigure
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
 endif()
 
 if(CATKIN_ENABLE_TESTING)
   # rostest: rviz/td_vio.rviz under Xvfb; screenshots kept in test_output/rviz.
-  add_rostest(test/ros/rviz.test
+  td_vio_rostest(rviz
     ARGS data:=${TD_VIO_SIM_BAG} output_dir:=${CMAKE_BINARY_DIR}/test_output/rviz
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
 endif()
@@ -78,7 +97,7 @@ if(CATKIN_ENABLE_TESTING)
     COMMENT "td_vio: bag with an IMU burst")
   add_custom_target(td_vio_fault_bag DEPENDS ${TD_VIO_FAULT_BAG})
   add_dependencies(tests td_vio_fault_bag)
-  add_rostest(test/ros/fault_recovery.test
+  td_vio_rostest(fault_recovery
     ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${TD_VIO_FAULT_BAG}
          output_path:=${CMAKE_BINARY_DIR}/test_output/fault_recovery
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} td_vio_fault_bag)
