@@ -67,6 +67,12 @@ if(CATKIN_ENABLE_TESTING)
     add_rostest(${_wrapper} DEPENDENCIES ${_t_DEPENDENCIES})
   endfunction()
 
+  # The rostest nodes, installed too: in an install space (colcon) roslaunch
+  # looks for a node's executable in lib/td_vio, not in the sources.
+  install(PROGRAMS test/ros/rostest_euroc_launch.py test/ros/rostest_reconfigure.py test/ros/rostest_rviz.py
+                   test/ros/rostest_fault_recovery.py test/ros/vio_launch_checks.py
+          DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
   # rostest: euroc.launch with rosbag play: odometry, TF at t_k + td_k, ATE, files.
   td_vio_rostest(euroc_launch
     ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/euroc_launch

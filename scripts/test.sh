@@ -37,11 +37,13 @@ if [ "${TD_VIO_SKIP_COLCON:-0}" != "1" ]; then
     echo "td_vio tests: colcon build ok"
     colcon_ok=1
     # colcon test on a cross-section (the full set ran above under catkin_make):
-    # a core gtest, the factor Jacobians and the whole launch on a simulated bag.
-    echo "td_vio tests: colcon test (vins_config, estimator factors, euroc.launch)"
+    # a core gtest, the factor Jacobians and the whole launch on a simulated
+    # bag with the window resized mid-run, from the install space.
+    echo "td_vio tests: colcon test (vins_config, estimator factors, euroc.launch with reconfigure)"
     rm -rf "$CWS/build/td_vio/test_results"
-    (cd "$CWS" && colcon test --packages-select td_vio --return-code-on-test-failure \
-        --ctest-args -R "gtest_test_vins_config|gtest_test_estimator_factors|rostest_euroc_launch" \
+    (cd "$CWS" && set +u && source install/setup.bash && \
+        colcon test --packages-select td_vio --return-code-on-test-failure \
+        --ctest-args -R "gtest_test_vins_config|gtest_test_estimator_factors|rostest_reconfigure" \
         > "$CWS/colcon_test.log" 2>&1) || status=1
     if (cd "$CWS" && colcon test-result --test-result-base build/td_vio/test_results); then
       echo "td_vio tests: colcon test ok"
