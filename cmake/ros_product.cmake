@@ -62,8 +62,12 @@ if(CATKIN_ENABLE_TESTING)
       string(APPEND _args "    <arg name=\"${_key}\" value=\"${_value}\"/>\n")
     endforeach()
     set(_wrapper ${PROJECT_BINARY_DIR}/rostest/${name}.test)
+    # The generated messages' Python path made explicit: colcon's test
+    # environment (catkin's cached env) leaves PYTHONPATH empty.
+    set(_py ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_PYTHON_DESTINATION})
     file(WRITE ${_wrapper}
-      "<launch>\n  <include file=\"${CMAKE_CURRENT_SOURCE_DIR}/test/ros/${name}.test\">\n${_args}  </include>\n</launch>\n")
+      "<launch>\n  <env name=\"PYTHONPATH\" value=\"${_py}:$(optenv PYTHONPATH)\"/>\n"
+      "  <include file=\"${CMAKE_CURRENT_SOURCE_DIR}/test/ros/${name}.test\">\n${_args}  </include>\n</launch>\n")
     add_rostest(${_wrapper} DEPENDENCIES ${_t_DEPENDENCIES})
   endfunction()
 

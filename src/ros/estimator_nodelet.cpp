@@ -309,7 +309,8 @@ class EstimatorNodelet : public nodelet::Nodelet {
         visualization_msgs::MarkerArray::ConstPtr(ros_adapter::cameraFrustum(t, p_w_c, q_w_c, frustum_size_)));
     extrinsic_pub_.publish(nav_msgs::Odometry::ConstPtr(
         ros_adapter::toOdometry(t, out.p_b_c, q_b_c, Eigen::Vector3d::Zero(), "camera")));
-    td_pub_.publish(TimeOffsetStamped::ConstPtr(ros_adapter::toTimeOffset(out.stamp, out.td, options_.sigma_o)));
+    td_pub_.publish(TimeOffsetStamped::ConstPtr(
+        ros_adapter::toTimeOffset(out.stamp, out.td, estimator_->options().sigma_o)));
     tf_.sendTransform(transform(t, "world", "body", out.p_w_b_corrected, out.q_w_b_corrected));
     tf_.sendTransform(transform(t, "body", "camera", out.p_b_c, q_b_c));
 
