@@ -84,6 +84,7 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.td = y.number("td");
   o.rolling_shutter = y.integer("rolling_shutter", 0) != 0;
   o.rolling_shutter_tr = y.number("rolling_shutter_tr", 0.0);
+  if (o.rolling_shutter) o.image_height = y.number("image_height");
   o.estimate_extrinsic = y.integer("estimate_extrinsic");
   if (o.estimate_extrinsic < 0 || o.estimate_extrinsic > 2)
     throw ConfigError(yaml_path + ": key 'estimate_extrinsic' must be 0, 1 or 2");
@@ -205,7 +206,16 @@ std::unique_ptr<Estimator::Frame> Estimator::makeFrame(const TrackedFrame& t, co
   Eigen::Map<Vector3d>{f->b + kBiasA} = x.ba;
   Eigen::Map<Vector3d>{f->b + kBiasG} = x.bg;
   f->x[kFrameTd] = td;
-  for (size_t i = 0; i < t.size(); ++i) f->obs[t.ids[i]] = t.xy[i];
+  const bool rows = opt_.rolling_shutter && opt_.rolling_shutter_tr > 0.0 && opt_.image_height > 0.0 &&
+                    t.uv.size() == t.size() && t.velocity.size() == t.size();
+  for (size_t i = 0; i < t.size(); ++i) {
+    // Rolling shutter: row v was read (v / H - 1/2) * tr after the middle row;
+    // the point moves back along its image velocity to the middle row's time,
+    // where td_k puts the frame's one pose (first order, as the initialiser).
+    f->obs[t.ids[i]] =
+        rows ? Vector2d(t.xy[i] - (t.uv[i].y() / opt_.image_height - 0.5) * opt_.rolling_shutter_tr * t.velocity[i])
+             : t.xy[i];
+  }
   return f;
 }
 

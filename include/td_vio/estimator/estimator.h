@@ -35,6 +35,7 @@ struct EstimatorOptions {
   double td = 0.0;            // initial td when the initialiser gives none [s]
   bool rolling_shutter = false;
   double rolling_shutter_tr = 0.0;  // readout time: the middle row is tr/2 after the first
+  double image_height = 0.0;        // [px]; with a rolling shutter, rows are moved to the middle row's time
   int estimate_extrinsic = 0;       // VINS-Mono: 0 fixed, 1 refine, 2 calibrate (refined here)
   Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();
   Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
