@@ -206,16 +206,14 @@ std::unique_ptr<Estimator::Frame> Estimator::makeFrame(const TrackedFrame& t, co
   Eigen::Map<Vector3d>{f->b + kBiasA} = x.ba;
   Eigen::Map<Vector3d>{f->b + kBiasG} = x.bg;
   f->x[kFrameTd] = td;
-  const bool rows = opt_.rolling_shutter && opt_.rolling_shutter_tr > 0.0 && opt_.image_height > 0.0 &&
-                    t.uv.size() == t.size() && t.velocity.size() == t.size();
-  for (size_t i = 0; i < t.size(); ++i) {
-    // Rolling shutter: row v was read (v / H - 1/2) * tr after the middle row;
-    // the point moves back along its image velocity to the middle row's time,
-    // where td_k puts the frame's one pose (first order, as the initialiser).
-    f->obs[t.ids[i]] =
-        rows ? Vector2d(t.xy[i] - (t.uv[i].y() / opt_.image_height - 0.5) * opt_.rolling_shutter_tr * t.velocity[i])
-             : t.xy[i];
+  // Rolling shutter: td_k puts the frame's one pose at the middle row.
+  TrackedFrame rows;
+  if (opt_.rolling_shutter) {
+    rows = t;
+    moveToMiddleRow(&rows, opt_.rolling_shutter_tr, opt_.image_height);
   }
+  const TrackedFrame& obs = opt_.rolling_shutter ? rows : t;
+  for (size_t i = 0; i < obs.size(); ++i) f->obs[obs.ids[i]] = obs.xy[i];
   return f;
 }
 

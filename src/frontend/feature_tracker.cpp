@@ -381,4 +381,10 @@ cv::Mat FeatureTracker::drawTracks() const {
   return out;
 }
 
+void moveToMiddleRow(TrackedFrame* f, double readout, double height) {
+  if (!(readout > 0.0) || !(height > 0.0)) return;
+  for (size_t i = 0; i < f->size() && i < f->velocity.size() && i < f->uv.size(); ++i)
+    f->xy[i] -= (f->uv[i].y() / height - 0.5) * readout * f->velocity[i];
+}
+
 }  // namespace td_vio

@@ -54,13 +54,7 @@ bool Initializer::addImu(const ImuSample& s) { return accepted(imu_.push(s)); }
 void Initializer::addFrame(const TrackedFrame& frame) {
   if (frame.restart || (!window_.empty() && frame.stamp <= window_.back().stamp)) window_.clear();
   window_.push_back(frame);
-  if (opt_.rolling_shutter && opt_.rolling_shutter_tr > 0.0 && opt_.image_height > 0.0) {
-    // Row v was read (v / H - 1/2) * tr after the middle row: move the point
-    // back along its image velocity (first-order, as VINS-Mono's estimator does).
-    TrackedFrame& f = window_.back();
-    for (size_t i = 0; i < f.size() && i < f.velocity.size() && i < f.uv.size(); ++i)
-      f.xy[i] -= (f.uv[i].y() / opt_.image_height - 0.5) * opt_.rolling_shutter_tr * f.velocity[i];
-  }
+  if (opt_.rolling_shutter) moveToMiddleRow(&window_.back(), opt_.rolling_shutter_tr, opt_.image_height);
   const size_t n = window_.size();
   if (n >= 3) {
     double par;

@@ -47,6 +47,12 @@ struct TrackedFrame {
   size_t size() const { return ids.size(); }
 };
 
+// Rolling shutter: row v of an image is read (v / height - 1/2) * readout
+// after its middle row. Moves every point back along its image velocity to
+// the middle row's time (first order, as VINS-Mono's estimator), so that one
+// pose per image, at the middle row, fits. No-op when readout or height is 0.
+void moveToMiddleRow(TrackedFrame* f, double readout, double height);
+
 class ImageError : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;
