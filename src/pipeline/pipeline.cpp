@@ -74,6 +74,11 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
   auto fed_imu = std::make_shared<double>(-1e300);
   return [init, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
                                      InitialState* out, std::string* why) {
+    // Time went back (a restarted stream): start from nothing.
+    if ((!imu.empty() && imu.back().t < *fed_imu) || (!frames.empty() && frames.back().stamp < *fed_frames)) {
+      init->reset();
+      *fed_frames = *fed_imu = -1e300;
+    }
     for (const ImuSample& s : imu.samples())
       if (s.t > *fed_imu) {
         init->addImu(s);
@@ -103,7 +108,31 @@ Pipeline::Pipeline(const std::string& config_path) {
   estimator_ = std::make_unique<Estimator>(EstimatorOptions::load(config_path));
 }
 
-ImuPushResult Pipeline::addImu(const ImuSample& s) { return estimator_->addImu(s); }
+ImuPushResult Pipeline::addImu(const ImuSample& s) {
+  const double newest = estimator_->imu().empty() ? NAN : estimator_->imu().back().t;
+  ImuPushResult r = estimator_->addImu(s);
+  std::string message;
+  const bool jumped = imu_monitor_.onImu(s, r, newest, estimator_->initialized(), &message);
+  if (!message.empty()) note(message);
+  if (jumped) {
+    restart(message, true);
+    r = estimator_->addImu(s);
+  }
+  return r;
+}
+
+void Pipeline::restart(const std::string& why, bool fresh_imu) {
+  if (estimator_->initialized()) {
+    ++stats_.resets;
+    stats_.reset_reasons.push_back(why);
+  }
+  if (fresh_imu)
+    estimator_ = std::make_unique<Estimator>(estimator_->options());
+  else
+    estimator_->reset(why);
+  init_frames_.clear();
+  queue_.clear();
+}
 
 void Pipeline::addImage(const cv::Mat& image, double stamp) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -111,9 +140,8 @@ void Pipeline::addImage(const cv::Mat& image, double stamp) {
   stats_.tracker_ms.push_back(
       1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   if (f.restart) {
-    estimator_->reset("image stream jumped");
-    init_frames_.clear();
-    queue_.clear();
+    note("image stream jumped (gap or time going back) at " + std::to_string(stamp) + ": tracking restarted");
+    restart("image stream jumped", false);
   }
   if (f.publish) addFeatures(f);
 }
@@ -128,8 +156,22 @@ std::vector<EstimatorOutput> Pipeline::poll() {
   while (!queue_.empty()) {
     const TrackedFrame& f = queue_.front();
     if (!estimator_->initialized()) {
+      if (estimator_->imu().empty()) {
+        // Images before any IMU: kept for a while (the IMU driver may start
+        // later), not without bound.
+        if (queue_.size() > 100) {
+          ++stats_.frames_without_imu;
+          queue_.pop_front();
+        }
+        break;
+      }
+      if (f.stamp < estimator_->imu().front().t) {
+        if (stats_.frames_without_imu++ == 0) note("frames before the first IMU reading are dropped");
+        queue_.pop_front();
+        continue;
+      }
       // The initialiser needs IMU past the frame as well.
-      if (estimator_->imu().empty() || estimator_->imu().back().t < f.stamp + 0.3) break;
+      if (estimator_->imu().back().t < f.stamp + 0.3) break;
       init_frames_.push_back(f);
       queue_.pop_front();
       if (init_frames_.size() > 60) init_frames_.erase(init_frames_.begin());
@@ -145,7 +187,10 @@ std::vector<EstimatorOutput> Pipeline::poll() {
     }
     EstimatorOutput out;
     if (!estimator_->processFrame(f, &out)) break;  // waiting for IMU
+    const double stamp = f.stamp;
     queue_.pop_front();
+    std::string message;
+    if (imu_monitor_.onFrame(stamp, estimator_->initialized(), estimator_->failureReason(), &message)) note(message);
     if (!estimator_->initialized()) {
       ++stats_.resets;
       stats_.reset_reasons.push_back(estimator_->failureReason());

@@ -29,6 +29,7 @@
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/io/trajectory_writer.h"
+#include "td_vio/pipeline/imu_stream_monitor.h"
 #include "td_vio/ros/estimator_messages.h"
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/imu_conversions.h"
@@ -159,15 +160,23 @@ class EstimatorNodelet : public nodelet::Nodelet {
   void onImu(const sensor_msgs::ImuConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
     const ImuSample s = ros_adapter::fromRos(*msg);
-    const ImuPushResult r = estimator_->addImu(s);
+    const double newest = estimator_->imu().empty() ? NAN : estimator_->imu().back().t;
+    ImuPushResult r = estimator_->addImu(s);
+    std::string message;
+    const bool jumped = imu_monitor_.onImu(s, r, newest, estimator_->initialized(), &message);
+    if (!message.empty()) NODELET_WARN("%s", message.c_str());
+    if (jumped) {
+      // A new stream (looped bag, restarted driver): nothing of the old one
+      // is kept, the IMU buffer included.
+      restart(message);
+      estimator_ = std::make_unique<Estimator>(estimator_->options());
+      recent_.clear();
+      r = estimator_->addImu(s);
+    }
     if (!accepted(r)) {
       NODELET_WARN_THROTTLE(2.0, "IMU reading at %.6f rejected: %s", s.t, toString(r));
       return;
     }
-    if (r == ImuPushResult::kAcceptedAfterGap)
-      NODELET_WARN("IMU gap of %.3f s before the reading at %.6f: bridged by interpolation (the estimator "
-                   "resets if the images stop fitting)", s.t - last_imu_t_, s.t);
-    last_imu_t_ = s.t;
     propagate(s);
     processQueue();
   }
@@ -246,6 +255,9 @@ class EstimatorNodelet : public nodelet::Nodelet {
       if (!estimator_->processFrame(queue_.front(), &out)) return;  // waiting for IMU
       const double stamp = queue_.front().stamp;
       queue_.pop_front();
+      std::string message;
+      if (imu_monitor_.onFrame(stamp, estimator_->initialized(), estimator_->failureReason(), &message))
+        NODELET_WARN("%s", message.c_str());
       if (!estimator_->initialized()) {
         restart("estimator failure: " + estimator_->failureReason());
         return;
@@ -372,7 +384,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
   double last_keyframe_stamp_ = -1.0;
   double frustum_size_ = 0.4;
   bool propagating_ = false;
-  double last_imu_t_ = 0.0;
+  ImuStreamMonitor imu_monitor_;
   EstimatorOutput last_;
   ImuDelta delta_;
   nav_msgs::Path path_;

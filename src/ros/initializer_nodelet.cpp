@@ -12,6 +12,7 @@
 #include "td_vio/FeatureFrame.h"
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/initialization/initializer.h"
+#include "td_vio/pipeline/imu_stream_monitor.h"
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/imu_conversions.h"
 #include "td_vio/ros/initial_state_conversions.h"
@@ -60,7 +61,13 @@ class InitializerNodelet : public nodelet::Nodelet {
   void onImu(const sensor_msgs::ImuConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (done_) return;
-    if (!init_->addImu(ros_adapter::fromRos(*msg)))
+    const ImuSample s = ros_adapter::fromRos(*msg);
+    if (!init_->imu().empty() && s.t < init_->imu().back().t - ImuStreamMonitor::kJumpBack) {
+      NODELET_WARN("IMU time jumped back by %.3f s: initialising from the new stream", init_->imu().back().t - s.t);
+      init_->reset();
+      waiting_.clear();
+    }
+    if (!init_->addImu(s))
       NODELET_WARN_THROTTLE(2.0, "IMU reading at %.3f rejected (out of order, duplicate or not finite)",
                             msg->header.stamp.toSec());
     feedFrames();

@@ -160,7 +160,13 @@ int main(int argc, char** argv) {
     const auto wall0 = std::chrono::steady_clock::now();
     size_t done = 0, bad_images = 0, bad_features = 0, bad_imu = 0;
     double first_t = NAN, last_t = NAN;
+    size_t said = 0;  // pipeline messages printed so far
+    auto tell = [&]() {
+      for (; said < pipeline.stats().messages.size(); ++said)
+        std::fprintf(stderr, "\ntd_vio_run: %s\n", pipeline.stats().messages[said].c_str());
+    };
     for (const rosbag::MessageInstance& m : view) {
+      tell();
       if (m.getTopic() == imu_topic) {
         sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
         if (!imu) throw std::runtime_error("'" + imu_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Imu");
@@ -196,6 +202,7 @@ int main(int argc, char** argv) {
       }
     }
     write(pipeline.poll());
+    tell();
     std::fprintf(stderr, "\n");
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 

@@ -6,6 +6,7 @@
 #include "td_vio/frontend/feature_tracker.h"
 #include "td_vio/initialization/initializer.h"
 #include "td_vio/io/euroc_csv.h"
+#include "td_vio/pipeline/imu_stream_monitor.h"
 
 #include <cmath>
 #include <deque>
@@ -43,8 +44,12 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options);
 struct PipelineStats {
   int frames_in = 0;
   int frames_estimated = 0;
-  int resets = 0;
+  int resets = 0;  // times the estimate started over (failure or stream jump)
   std::vector<std::string> reset_reasons;
+  int frames_without_imu = 0;  // dropped: older than the first IMU reading
+  // What happened to the input that a user should hear about (gaps and
+  // their outcome, time jumps, dropped frames), in order.
+  std::vector<std::string> messages;
   std::vector<double> tracker_ms;
 };
 
@@ -59,6 +64,8 @@ class Pipeline {
   const FeatureTracker& tracker() const { return *tracker_; }
   const PipelineStats& stats() const { return stats_; }
 
+  // A reading far older than the newest (the stream jumped back) restarts
+  // everything and starts the new stream with it.
   ImuPushResult addImu(const ImuSample& s);
   // An image (tracked here) or an external front end's features.
   void addImage(const cv::Mat& image, double stamp);
@@ -68,6 +75,10 @@ class Pipeline {
   std::vector<EstimatorOutput> poll();
 
  private:
+  void note(const std::string& message) { stats_.messages.push_back(message); }
+  // Starts over: frames and (with fresh_imu) the IMU buffer are dropped.
+  void restart(const std::string& why, bool fresh_imu);
+
   std::unique_ptr<FeatureTracker> tracker_;
   std::unique_ptr<Estimator> estimator_;
   InitializerFn init_;
@@ -75,6 +86,7 @@ class Pipeline {
   std::vector<TrackedFrame> init_frames_;  // collected for the initialiser
   PipelineStats stats_;
   std::string last_init_why_;
+  ImuStreamMonitor imu_monitor_;
 };
 
 }  // namespace td_vio
