@@ -74,7 +74,7 @@ if(CATKIN_ENABLE_TESTING)
   # The rostest nodes, installed too: in an install space (colcon) roslaunch
   # looks for a node's executable in lib/td_vio, not in the sources.
   install(PROGRAMS test/ros/rostest_euroc_launch.py test/ros/rostest_reconfigure.py test/ros/rostest_rviz.py
-                   test/ros/rostest_fault_recovery.py test/ros/vio_launch_checks.py
+                   test/ros/rostest_fault_recovery.py test/ros/rostest_input_faults.py test/ros/vio_launch_checks.py
           DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
   # rostest: euroc.launch with rosbag play: odometry, TF at t_k + td_k, ATE, files.
@@ -111,4 +111,21 @@ if(CATKIN_ENABLE_TESTING)
     ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${TD_VIO_FAULT_BAG}
          output_path:=${CMAKE_BINARY_DIR}/test_output/fault_recovery
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} td_vio_fault_bag)
+endif()
+
+if(CATKIN_ENABLE_TESTING)
+  # rostest: bad input (late IMU, colour / 16-bit / wrong-size images, duplicate,
+  # NaN and reordered IMU) and a loop back to the bag's start.
+  set(TD_VIO_INPUT_FAULT_BAG ${TD_VIO_SIM_DATA}/ci_v1_01_gs_tdp060_input_faults.bag)
+  add_custom_command(OUTPUT ${TD_VIO_INPUT_FAULT_BAG}
+    COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_input_fault_bag.py
+            ${TD_VIO_SIM_BAG}/sim.bag ${TD_VIO_INPUT_FAULT_BAG}
+    DEPENDS ${TD_VIO_SIM_BAG}/sim.bag ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_input_fault_bag.py
+    COMMENT "td_vio: bag with input faults and a loop")
+  add_custom_target(td_vio_input_fault_bag DEPENDS ${TD_VIO_INPUT_FAULT_BAG})
+  add_dependencies(tests td_vio_input_fault_bag)
+  td_vio_rostest(input_faults
+    ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${TD_VIO_INPUT_FAULT_BAG}
+         output_path:=${CMAKE_BINARY_DIR}/test_output/input_faults
+    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} td_vio_input_fault_bag)
 endif()

@@ -34,6 +34,7 @@
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/imu_conversions.h"
 #include "td_vio/ros/initial_state_conversions.h"
+#include "td_vio/ros/log_throttle.h"
 #include "td_vio/ros/nodelet_config.h"
 
 #include <dynamic_reconfigure/server.h>
@@ -174,7 +175,9 @@ class EstimatorNodelet : public nodelet::Nodelet {
       r = estimator_->addImu(s);
     }
     if (!accepted(r)) {
-      NODELET_WARN_THROTTLE(2.0, "IMU reading at %.6f rejected: %s", s.t, toString(r));
+      int skipped = 0;
+      if (imu_log_.pass(toString(r), &skipped))
+        NODELET_WARN("IMU reading at %.6f %s (%d more since the last report)", s.t, toString(r), skipped);
       return;
     }
     propagate(s);
@@ -385,6 +388,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
   double frustum_size_ = 0.4;
   bool propagating_ = false;
   ImuStreamMonitor imu_monitor_;
+  ros_adapter::KeyedThrottle imu_log_{2.0};
   EstimatorOutput last_;
   ImuDelta delta_;
   nav_msgs::Path path_;

@@ -10,6 +10,7 @@
 #include "td_vio/frontend/feature_tracker.h"
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/image_conversions.h"
+#include "td_vio/ros/log_throttle.h"
 #include "td_vio/ros/nodelet_config.h"
 
 #include <cv_bridge/cv_bridge.h>
@@ -48,7 +49,10 @@ class FeatureTrackerNodelet : public nodelet::Nodelet {
     try {
       f = tracker_->track(ros_adapter::monoImage(msg), msg->header.stamp.toSec());
     } catch (const ImageError& e) {
-      NODELET_ERROR_THROTTLE(2.0, "%s: image dropped: %s", image_topic_.c_str(), e.what());
+      int skipped = 0;
+      if (error_log_.pass(e.what(), &skipped))
+        NODELET_ERROR("%s: image at %.6f dropped: %s (%d more since the last report)", image_topic_.c_str(),
+                      msg->header.stamp.toSec(), e.what(), skipped);
       return;
     }
     if (f.restart) {
@@ -76,6 +80,7 @@ class FeatureTrackerNodelet : public nodelet::Nodelet {
   ros::Subscriber image_sub_;
   ros::Publisher frame_pub_, cloud_pub_, image_pub_, restart_pub_;
   bool cloud_started_ = false;
+  ros_adapter::KeyedThrottle error_log_{2.0};
 };
 
 }  // namespace td_vio

@@ -85,6 +85,12 @@ class InitializerNodelet : public nodelet::Nodelet {
   // runner does). Attempting on the newest frame instead would wait forever
   // while frames keep arriving faster than the margin.
   void feedFrames() {
+    // Frames before the first IMU reading cannot be propagated from.
+    while (!waiting_.empty() && !init_->imu().empty() &&
+           waiting_.front()->header.stamp.toSec() < init_->imu().front().t) {
+      if (frames_without_imu_++ == 0) NODELET_WARN("frames before the first IMU reading are dropped");
+      waiting_.pop_front();
+    }
     const double margin = (options_.enable_td_search ? options_.td_search.range + options_.td_search.coarse_step
                                                      : std::abs(options_.td_initial)) + 0.03;
     while (!done_ && !waiting_.empty() && !init_->imu().empty() &&
@@ -128,6 +134,7 @@ class InitializerNodelet : public nodelet::Nodelet {
   std::unique_ptr<Initializer> init_;
   std::mutex mutex_;
   bool done_ = false;
+  int frames_without_imu_ = 0;
   std::deque<FeatureFrame::ConstPtr> waiting_;  // frames the IMU does not yet reach past
   ros::Publisher state_pub_;
   ros::Subscriber imu_sub_, feature_sub_, reset_sub_;
