@@ -1,5 +1,7 @@
 """euroc.launch with a broken VINS-Mono YAML stops with a message naming the
-file and the key (or the missing file) instead of running without a pose."""
+file and the key (or the missing file) instead of running without a pose.
+The required manager takes the launch down (roslaunch itself exits 0 then,
+as it does whenever a required process ends; td_vio_run exits 1)."""
 import os
 import socket
 import subprocess
@@ -56,4 +58,37 @@ def test_missing_config_file_is_named(tmp_path):
     r = launch(str(missing))
     out = r.stdout + r.stderr
     assert str(missing) in out, out[-3000:]
+    assert "REQUIRED process" in out
+
+
+def replaced(tmp_path, name, key, value):
+    """The EuRoC YAML with `key: value` instead of its own line for key."""
+    bad = tmp_path / name
+    lines = [("%s: %s\n" % (key, value)) if line.startswith(key + ":") else line
+             for line in open(EUROC).read().splitlines(True)]
+    bad.write_text("".join(lines))
+    return bad
+
+
+@pytest.mark.parametrize("key,value,expected", [
+    ("image_width", "wide", "image_width"),
+    ("acc_n", "[0.08]", "acc_n"),
+    ("max_cnt", "many", "max_cnt"),
+])
+def test_wrong_type_is_named(tmp_path, key, value, expected):
+    bad = replaced(tmp_path, "wrong_%s.yaml" % key, key, value)
+    r = launch(str(bad))
+    out = r.stdout + r.stderr
+    assert "'%s'" % expected in out, out[-3000:]
+    assert str(bad) in out
+    assert "REQUIRED process" in out
+
+
+def test_unknown_camera_model_is_named(tmp_path):
+    bad = replaced(tmp_path, "unknown_model.yaml", "model_type", "FISHEYE_9000")
+    r = launch(str(bad))
+    out = r.stdout + r.stderr
+    assert "FISHEYE_9000" in out, out[-3000:]
+    assert "model_type" in out
+    assert str(bad) in out
     assert "REQUIRED process" in out
