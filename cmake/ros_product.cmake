@@ -106,6 +106,9 @@ if(CATKIN_ENABLE_TESTING)
     DEPENDS ${TD_VIO_SIM_BAG}/sim.bag ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_fault_bag.py
     COMMENT "td_vio: bag with an IMU burst")
   add_custom_target(td_vio_fault_bag DEPENDS ${TD_VIO_FAULT_BAG})
+  # Ordered after the bag it copies: a file dependency alone lets make -j2
+  # read the simulated bag while it is still being written.
+  add_dependencies(td_vio_fault_bag td_vio_sim_bag_ci_v1_01_gs_tdp060)
   add_dependencies(tests td_vio_fault_bag)
   td_vio_rostest(fault_recovery
     ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${TD_VIO_FAULT_BAG}
@@ -123,6 +126,7 @@ if(CATKIN_ENABLE_TESTING)
     DEPENDS ${TD_VIO_SIM_BAG}/sim.bag ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_input_fault_bag.py
     COMMENT "td_vio: bag with input faults and a loop")
   add_custom_target(td_vio_input_fault_bag DEPENDS ${TD_VIO_INPUT_FAULT_BAG})
+  add_dependencies(td_vio_input_fault_bag td_vio_sim_bag_ci_v1_01_gs_tdp060)
   add_dependencies(tests td_vio_input_fault_bag)
   td_vio_rostest(input_faults
     ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${TD_VIO_INPUT_FAULT_BAG}

@@ -1,5 +1,8 @@
 #include "td_vio/io/trajectory_writer.h"
 
+#include <unistd.h>
+
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <iomanip>
@@ -7,6 +10,13 @@
 #include <system_error>
 
 namespace td_vio {
+
+double residentMemoryMb() {
+  std::ifstream statm("/proc/self/statm");
+  long pages_total = 0, pages_resident = 0;
+  if (!(statm >> pages_total >> pages_resident)) return NAN;
+  return pages_resident * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
 
 namespace {
 
@@ -30,13 +40,14 @@ TrajectoryWriter::TrajectoryWriter(const std::string& dir) : dir_(dir.empty() ? 
   open(&timing_, dir_ + "/timing.csv");
   tum_ << "# timestamp(s) tx ty tz qx qy qz qw  (td_vio: body pose at the corrected image time t_k + td_k)\n";
   td_bias_ << "#stamp_s,t_corrected_s,td_s,bax,bay,baz,bgx,bgy,bgz,keyframe\n";
-  timing_ << "#stamp_s,solve_ms,marginalization_ms,iterations,landmarks,evaluation_ms,linear_solver_ms\n";
+  timing_ << "#stamp_s,solve_ms,marginalization_ms,iterations,landmarks,evaluation_ms,linear_solver_ms,rss_mb,"
+             "imu_buffered,frames_queued\n";
   tum_.flush();
   td_bias_.flush();
   timing_.flush();
 }
 
-void TrajectoryWriter::write(const EstimatorOutput& o) {
+void TrajectoryWriter::write(const EstimatorOutput& o, const RunHealth& health) {
   const Eigen::Quaterniond& q = o.q_w_b_corrected;
   const Eigen::Vector3d& p = o.p_w_b_corrected;
   const Eigen::Vector3d& v = o.v_w_b_corrected;
@@ -51,7 +62,8 @@ void TrajectoryWriter::write(const EstimatorOutput& o) {
            << o.state.bg.y() << "," << o.state.bg.z() << "," << o.keyframe << "\n";
   timing_ << std::fixed << std::setprecision(9) << o.stamp << "," << std::setprecision(3) << o.solve_ms << ","
           << o.marginalization_ms << "," << o.iterations << "," << o.landmarks << "," << o.evaluation_ms << ","
-          << o.linear_solver_ms << "\n";
+          << o.linear_solver_ms << "," << std::setprecision(1) << residentMemoryMb() << "," << health.imu_buffered
+          << "," << health.frames_queued << "\n";
   vins_.flush();
   tum_.flush();
   td_bias_.flush();

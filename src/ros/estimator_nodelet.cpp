@@ -357,7 +357,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
     }
     if (writer_) {
       try {
-        writer_->write(out);
+        writer_->write(out, RunHealth{estimator_->imu().size(), queue_.size()});
       } catch (const std::exception& e) {
         NODELET_ERROR_THROTTLE(10.0, "%s", e.what());
       }

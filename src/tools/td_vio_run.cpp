@@ -4,13 +4,15 @@
 //
 //   td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir>
 //              [--gt <tum | EuRoC state_groundtruth csv>] [--init initializer|ground-truth]
-//              [--features] [--td-mode per-frame|single|off] [--realtime]
+//              [--features] [--td-mode per-frame|single|off] [--realtime] [--loop N]
 //
 // Inputs: imu_topic and image_topic from the YAML, or (with --features, or
 // when the bag has no images) an external front end's VINS-Mono PointCloud on
 // /feature_tracker/feature. Outputs in --out: vins_result_no_loop.csv
 // (VINS-Mono format), trajectory.tum (body poses at the corrected times, for
-// evo), td_bias.csv, timing.csv.
+// evo), td_bias.csv, timing.csv (with resident memory and queue sizes).
+// --loop N plays the bag N times with its own stamps, as `rosbag play -l`
+// does: time jumps back at every loop and td_vio restarts (a long-run test).
 
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/io/trajectory_writer.h"
@@ -37,7 +39,8 @@ int usage(const std::string& why) {
   std::fprintf(stderr,
                "td_vio_run: %s\n"
                "usage: td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir> [--gt <tum|csv>]\n"
-               "                  [--init initializer|ground-truth] [--features] [--td-mode per-frame|single|off] [--realtime]\n",
+               "                  [--init initializer|ground-truth] [--features] [--td-mode per-frame|single|off] [--realtime]\n"
+               "                  [--loop N]\n",
                why.c_str());
   return 2;
 }
@@ -73,6 +76,15 @@ int main(int argc, char** argv) {
       // Deterministic: the same result on any machine load.
       eo.max_solver_time = 1e6;
       eo.num_threads = 1;
+    }
+    int loops = 1;
+    if (args.count("loop")) {
+      try {
+        loops = std::stoi(args["loop"]);
+      } catch (const std::exception&) {
+        loops = 0;
+      }
+      if (loops < 1) return usage("--loop must be a positive number of plays");
     }
     const std::string td_mode = args.count("td-mode") ? args["td-mode"] : "per-frame";
     if (td_mode == "single") eo.single_td = true;
@@ -152,54 +164,61 @@ int main(int argc, char** argv) {
     std::vector<EstimatorOutput> all;
     auto write = [&](const std::vector<EstimatorOutput>& outs) {
       for (const EstimatorOutput& o : outs) {
-        writer.write(o);
+        writer.write(o, RunHealth{pipeline.estimator().imu().size(), pipeline.framesQueued()});
         all.push_back(o);
       }
     };
 
     const auto wall0 = std::chrono::steady_clock::now();
     size_t done = 0, bad_images = 0, bad_features = 0, bad_imu = 0;
-    double first_t = NAN, last_t = NAN;
+    double first_t = NAN, last_t = NAN, data_s = 0.0;  // data_s: over all plays
     size_t said = 0;  // pipeline messages printed so far
     auto tell = [&]() {
       for (; said < pipeline.stats().messages.size(); ++said)
         std::fprintf(stderr, "\ntd_vio_run: %s\n", pipeline.stats().messages[said].c_str());
     };
-    for (const rosbag::MessageInstance& m : view) {
-      tell();
-      if (m.getTopic() == imu_topic) {
-        sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
-        if (!imu) throw std::runtime_error("'" + imu_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Imu");
-        if (!accepted(pipeline.addImu(ros_adapter::fromRos(*imu)))) ++bad_imu;
-        continue;
-      }
-      ++done;
-      if (use_features) {
-        sensor_msgs::PointCloud::ConstPtr cloud = m.instantiate<sensor_msgs::PointCloud>();
-        if (!cloud) throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/PointCloud");
-        try {
-          pipeline.addFeatures(ros_adapter::fromPointCloud(*cloud));
-        } catch (const std::invalid_argument& e) {
-          if (++bad_features <= 5) std::fprintf(stderr, "\ntd_vio_run: features dropped: %s\n", e.what());
+    std::vector<size_t> loop_starts;  // index into `all` where each play began
+    for (int loop = 0; loop < loops; ++loop) {
+      loop_starts.push_back(all.size());
+      first_t = NAN;
+      for (const rosbag::MessageInstance& m : view) {
+        tell();
+        if (m.getTopic() == imu_topic) {
+          sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
+          if (!imu) throw std::runtime_error("'" + imu_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Imu");
+          if (!accepted(pipeline.addImu(ros_adapter::fromRos(*imu)))) ++bad_imu;
+          continue;
         }
-        last_t = cloud->header.stamp.toSec();
-      } else {
-        sensor_msgs::Image::ConstPtr img = m.instantiate<sensor_msgs::Image>();
-        if (!img) throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Image");
-        try {
-          pipeline.addImage(ros_adapter::monoImage(img), img->header.stamp.toSec());
-        } catch (const ImageError& e) {
-          if (++bad_images <= 5) std::fprintf(stderr, "\ntd_vio_run: image dropped: %s\n", e.what());
+        ++done;
+        if (use_features) {
+          sensor_msgs::PointCloud::ConstPtr cloud = m.instantiate<sensor_msgs::PointCloud>();
+          if (!cloud) throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/PointCloud");
+          try {
+            pipeline.addFeatures(ros_adapter::fromPointCloud(*cloud));
+          } catch (const std::invalid_argument& e) {
+            if (++bad_features <= 5) std::fprintf(stderr, "\ntd_vio_run: features dropped: %s\n", e.what());
+          }
+          last_t = cloud->header.stamp.toSec();
+        } else {
+          sensor_msgs::Image::ConstPtr img = m.instantiate<sensor_msgs::Image>();
+          if (!img) throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Image");
+          try {
+            pipeline.addImage(ros_adapter::monoImage(img), img->header.stamp.toSec());
+          } catch (const ImageError& e) {
+            if (++bad_images <= 5) std::fprintf(stderr, "\ntd_vio_run: image dropped: %s\n", e.what());
+          }
+          last_t = img->header.stamp.toSec();
         }
-        last_t = img->header.stamp.toSec();
+        if (std::isnan(first_t)) first_t = last_t;
+        write(pipeline.poll());
+        if (done % 20 == 0 || done == n_frames * loops) {
+          const int width = 40, filled = static_cast<int>(width * done / (n_frames * loops));
+          std::fprintf(stderr, "\r[%s%s] %3zu%%  frame %zu/%zu", std::string(filled, '#').c_str(),
+                       std::string(width - filled, '.').c_str(), 100 * done / (n_frames * loops), done, n_frames * loops);
+        }
       }
-      if (std::isnan(first_t)) first_t = last_t;
       write(pipeline.poll());
-      if (done % 20 == 0 || done == n_frames) {
-        const int width = 40, filled = static_cast<int>(width * done / n_frames);
-        std::fprintf(stderr, "\r[%s%s] %3zu%%  frame %zu/%zu", std::string(filled, '#').c_str(),
-                     std::string(width - filled, '.').c_str(), 100 * done / n_frames, done, n_frames);
-      }
+      if (!std::isnan(first_t)) data_s += last_t - first_t;
     }
     write(pipeline.poll());
     tell();
@@ -213,14 +232,25 @@ int main(int argc, char** argv) {
     std::printf("td_vio_run: %zu frames in, %d estimated, %d resets", done, st.frames_estimated, st.resets);
     for (const auto& why : st.reset_reasons) std::printf(" [%s]", why.c_str());
     std::printf("\n  data %.1f s processed in %.1f s (%.1fx real time); solve p50 %.1f ms, p95 %.1f ms\n",
-                last_t - first_t, wall, (last_t - first_t) / wall, solve.empty() ? NAN : solve[solve.size() / 2],
+                data_s, wall, data_s / wall, solve.empty() ? NAN : solve[solve.size() / 2],
                 solve.empty() ? NAN : solve[std::min(solve.size() - 1, solve.size() * 95 / 100)]);
     if (!all.empty()) std::printf("  final td %.1f ms\n", 1e3 * all.back().td);
     if (bad_images || bad_features || bad_imu)
       std::printf("  dropped input: %zu images, %zu feature messages, %zu IMU readings\n", bad_images, bad_features, bad_imu);
     if (!gt.empty()) {
-      const AteResult ate = absoluteTrajectoryError(all, gt);
-      std::printf("  ATE (SE(3)-aligned, %d poses): %.3f m\n", ate.matched, ate.rmse);
+      if (loops == 1) {
+        const AteResult ate = absoluteTrajectoryError(all, gt);
+        std::printf("  ATE (SE(3)-aligned, %d poses): %.3f m\n", ate.matched, ate.rmse);
+      } else {
+        // Every play starts a new world frame: aligned one by one.
+        std::printf("  ATE per play (SE(3)-aligned) [m]:");
+        for (size_t k = 0; k < loop_starts.size(); ++k) {
+          const size_t end = k + 1 < loop_starts.size() ? loop_starts[k + 1] : all.size();
+          const std::vector<EstimatorOutput> part(all.begin() + loop_starts[k], all.begin() + end);
+          std::printf(" %.3f", absoluteTrajectoryError(part, gt).rmse);
+        }
+        std::printf("\n");
+      }
     }
     std::printf("  outputs in %s: vins_result_no_loop.csv trajectory.tum td_bias.csv timing.csv\n", out.c_str());
     return 0;

@@ -13,6 +13,17 @@
 
 namespace td_vio {
 
+// What a long run watches for growth, written beside each frame's timing
+// (with the process's resident memory).
+struct RunHealth {
+  size_t imu_buffered = 0;   // IMU readings the estimator holds
+  size_t frames_queued = 0;  // frames waiting for IMU or initialisation
+};
+
+// Resident set size of this process [MB] (Linux /proc/self/statm); NaN
+// where it cannot be read.
+double residentMemoryMb();
+
 class TrajectoryWriter {
  public:
   // Creates `dir` (and its parents) when missing; a leading ~ is the home
@@ -22,7 +33,7 @@ class TrajectoryWriter {
 
   // Appends one frame to every file and flushes, so that a run stopped by a
   // signal keeps everything written so far.
-  void write(const EstimatorOutput& o);
+  void write(const EstimatorOutput& o, const RunHealth& health = RunHealth());
 
   const std::string& directory() const { return dir_; }
 

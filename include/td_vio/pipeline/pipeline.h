@@ -63,6 +63,8 @@ class Pipeline {
   Estimator& estimator() { return *estimator_; }
   const FeatureTracker& tracker() const { return *tracker_; }
   const PipelineStats& stats() const { return stats_; }
+  // Frames waiting for IMU or for the initialiser to take them.
+  size_t framesQueued() const { return queue_.size(); }
 
   // A reading far older than the newest (the stream jumped back) restarts
   // everything and starts the new stream with it.
