@@ -30,6 +30,9 @@ fi
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export LSAN_OPTIONS="suppressions=$REPO/scripts/lsan.supp:print_suppressions=0"
+set +u  # the ROS setup scripts read unset variables
+source "$WS/devel/setup.bash"
+set -u
 passed=0
 failed=0
 failures=""
@@ -37,7 +40,7 @@ for t in "$WS"/devel/lib/td_vio/test_*; do
   name=$(basename "$t")
   case "$name" in test_tracker_nodelet|test_initializer_nodelet) continue ;; esac
   t0=$(date +%s)
-  if (cd "$WS" && source devel/setup.bash && "$t" > "$WS/$name.log" 2>&1); then
+  if (cd "$WS" && "$t" > "$WS/$name.log" 2>&1); then
     passed=$((passed + 1))
     echo "td_vio sanitize: $name ok ($(( $(date +%s) - t0 )) s)"
   else

@@ -1,7 +1,6 @@
 #include "td_vio/pipeline/pipeline.h"
 
 #include <algorithm>
-#include <chrono>
 
 #include "td_vio/math/so3.h"
 #include <cmath>
@@ -135,10 +134,7 @@ void Pipeline::restart(const std::string& why, bool fresh_imu) {
 }
 
 void Pipeline::addImage(const cv::Mat& image, double stamp) {
-  const auto t0 = std::chrono::steady_clock::now();
   TrackedFrame f = tracker_->track(image, stamp);
-  stats_.tracker_ms.push_back(
-      1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   if (f.restart) {
     note("image stream jumped (gap or time going back) at " + std::to_string(stamp) + ": tracking restarted");
     restart("image stream jumped", false);

@@ -165,7 +165,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
     ImuPushResult r = estimator_->addImu(s);
     std::string message;
     const bool jumped = imu_monitor_.onImu(s, r, newest, estimator_->initialized(), &message);
-    if (!message.empty()) NODELET_WARN("%s", message.c_str());
+    if (!message.empty() && !jumped) NODELET_WARN("%s", message.c_str());
     if (jumped) {
       // A new stream (looped bag, restarted driver): nothing of the old one
       // is kept, the IMU buffer included.
@@ -275,6 +275,9 @@ class EstimatorNodelet : public nodelet::Nodelet {
     queue_.clear();
     pending_init_.reset();
     propagating_ = false;
+    // The next initialisation starts a new world frame: the old path does
+    // not continue in it (and is not kept without bound over restarts).
+    path_.poses.clear();
     requestInitialState();
   }
 

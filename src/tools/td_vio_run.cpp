@@ -27,6 +27,7 @@
 #include <sensor_msgs/Imu.h>
 #include <sensor_msgs/PointCloud.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -139,6 +140,7 @@ int main(int argc, char** argv) {
     } else {
       InitializerOptions io = InitializerOptions::load(config);
       io.td_initial = td0;
+      if (!args.count("realtime")) io.sfm.max_ba_seconds = 1e6;  // deterministic, as the estimator
       pipeline.setInitializer(visualInertialInitializer(io));
     }
 
@@ -161,11 +163,18 @@ int main(int argc, char** argv) {
 
     const std::string out = args["out"];
     TrajectoryWriter writer(out);
-    std::vector<EstimatorOutput> all;
+    // Kept per play only (for its ATE): a long --loop run holds no more
+    // than one play's outputs.
+    std::vector<EstimatorOutput> play;
+    std::vector<AteResult> play_ate;
+    std::vector<double> solve;
+    double final_td = NAN;
     auto write = [&](const std::vector<EstimatorOutput>& outs) {
       for (const EstimatorOutput& o : outs) {
         writer.write(o, RunHealth{pipeline.estimator().imu().size(), pipeline.framesQueued()});
-        all.push_back(o);
+        play.push_back(o);
+        solve.push_back(o.solve_ms);
+        final_td = o.td;
       }
     };
 
@@ -177,9 +186,7 @@ int main(int argc, char** argv) {
       for (; said < pipeline.stats().messages.size(); ++said)
         std::fprintf(stderr, "\ntd_vio_run: %s\n", pipeline.stats().messages[said].c_str());
     };
-    std::vector<size_t> loop_starts;  // index into `all` where each play began
     for (int loop = 0; loop < loops; ++loop) {
-      loop_starts.push_back(all.size());
       first_t = NAN;
       for (const rosbag::MessageInstance& m : view) {
         tell();
@@ -219,36 +226,44 @@ int main(int argc, char** argv) {
       }
       write(pipeline.poll());
       if (!std::isnan(first_t)) data_s += last_t - first_t;
+      if (!gt.empty()) play_ate.push_back(absoluteTrajectoryError(play, gt));
+      play.clear();
     }
-    write(pipeline.poll());
     tell();
     std::fprintf(stderr, "\n");
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
-    std::vector<double> solve;
-    for (const auto& o : all) solve.push_back(o.solve_ms);
     std::sort(solve.begin(), solve.end());
     const auto& st = pipeline.stats();
     std::printf("td_vio_run: %zu frames in, %d estimated, %d resets", done, st.frames_estimated, st.resets);
-    for (const auto& why : st.reset_reasons) std::printf(" [%s]", why.c_str());
+    // Each reason once, in order of first appearance, with its count.
+    std::vector<std::pair<std::string, int>> reasons;
+    for (const auto& why : st.reset_reasons) {
+      auto it = std::find_if(reasons.begin(), reasons.end(), [&](const auto& r) { return r.first == why; });
+      if (it == reasons.end())
+        reasons.emplace_back(why, 1);
+      else
+        ++it->second;
+    }
+    for (const auto& [why, n] : reasons) {
+      if (n == 1)
+        std::printf(" [%s]", why.c_str());
+      else
+        std::printf(" [%dx %s]", n, why.c_str());
+    }
     std::printf("\n  data %.1f s processed in %.1f s (%.1fx real time); solve p50 %.1f ms, p95 %.1f ms\n",
                 data_s, wall, data_s / wall, solve.empty() ? NAN : solve[solve.size() / 2],
                 solve.empty() ? NAN : solve[std::min(solve.size() - 1, solve.size() * 95 / 100)]);
-    if (!all.empty()) std::printf("  final td %.1f ms\n", 1e3 * all.back().td);
+    if (!std::isnan(final_td)) std::printf("  final td %.1f ms\n", 1e3 * final_td);
     if (bad_images || bad_features || bad_imu)
       std::printf("  dropped input: %zu images, %zu feature messages, %zu IMU readings\n", bad_images, bad_features, bad_imu);
     if (!gt.empty()) {
       if (loops == 1) {
-        const AteResult ate = absoluteTrajectoryError(all, gt);
-        std::printf("  ATE (SE(3)-aligned, %d poses): %.3f m\n", ate.matched, ate.rmse);
+        std::printf("  ATE (SE(3)-aligned, %d poses): %.3f m\n", play_ate[0].matched, play_ate[0].rmse);
       } else {
         // Every play starts a new world frame: aligned one by one.
         std::printf("  ATE per play (SE(3)-aligned) [m]:");
-        for (size_t k = 0; k < loop_starts.size(); ++k) {
-          const size_t end = k + 1 < loop_starts.size() ? loop_starts[k + 1] : all.size();
-          const std::vector<EstimatorOutput> part(all.begin() + loop_starts[k], all.begin() + end);
-          std::printf(" %.3f", absoluteTrajectoryError(part, gt).rmse);
-        }
+        for (const AteResult& a : play_ate) std::printf(" %.3f", a.rmse);
         std::printf("\n");
       }
     }

@@ -25,7 +25,7 @@ class ImuStreamMonitor {
   bool onImu(const ImuSample& s, ImuPushResult r, double newest_before, bool initialized, std::string* message) {
     message->clear();
     if (r == ImuPushResult::kRejectedOutOfOrder && s.t < newest_before - kJumpBack) {
-      *message = format("IMU time jumped back by %.3f s (%.3f -> %.3f): restarting", newest_before - s.t,
+      *message = format("IMU time jumped back by %.3f s (%.3f -> %.3f): a new stream", newest_before - s.t,
                         newest_before, s.t);
       gap_pending_ = false;
       return true;

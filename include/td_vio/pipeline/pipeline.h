@@ -50,7 +50,6 @@ struct PipelineStats {
   // What happened to the input that a user should hear about (gaps and
   // their outcome, time jumps, dropped frames), in order.
   std::vector<std::string> messages;
-  std::vector<double> tracker_ms;
 };
 
 class Pipeline {
