@@ -3,6 +3,7 @@
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/estimator/imu_factor.h"
 #include "td_vio/estimator/parameter_blocks.h"
+#include "td_vio/estimator/prior_factors.h"
 #include "td_vio/estimator/time_offset_factor.h"
 #include "td_vio/math/so3.h"
 
@@ -23,51 +24,6 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 namespace {
-
-// Prior on the td entry of a frame block.
-class FrameTdPrior : public ceres::SizedCostFunction<1, 11> {
- public:
-  FrameTdPrior(double mean, double sigma) : mean_(mean), w_(1.0 / sigma) {}
-  bool Evaluate(double const* const* p, double* r, double** J) const override {
-    r[0] = w_ * (p[0][kFrameTd] - mean_);
-    if (J && J[0]) {
-      std::fill(J[0], J[0] + 11, 0.0);
-      J[0][kFrameTd] = w_;
-    }
-    return true;
-  }
-
- private:
-  double mean_, w_;
-};
-
-// The gauge of visual-inertial odometry (position and yaw, unobservable) held
-// at the first window frame's values: linear in the tangent space at the
-// given pose, which is all the marginalisation prior it seeds uses.
-class FrameGaugePrior : public ceres::SizedCostFunction<4, 11> {
- public:
-  FrameGaugePrior(const double* x0, double sigma_p, double sigma_yaw)
-      : p0_(x0 + kFrameP), q0_(Eigen::Map<const Quaterniond>(x0 + kFrameQ).normalized()),
-        w_p_(1.0 / sigma_p), w_yaw_(1.0 / sigma_yaw) {}
-  bool Evaluate(double const* const* p, double* r, double** J) const override {
-    const Vector3d dtheta = math::logQuat(q0_.conjugate() * Eigen::Map<const Quaterniond>(p[0] + kFrameQ).normalized());
-    const Eigen::RowVector3d yaw_row = q0_.toRotationMatrix().row(2);  // world z of a right perturbation
-    Eigen::Map<Vector3d>{r} = w_p_ * (Vector3d(p[0] + kFrameP) - p0_);
-    r[3] = w_yaw_ * yaw_row.dot(dtheta);
-    if (J && J[0]) {
-      Eigen::Map<Eigen::Matrix<double, 4, 11, Eigen::RowMajor>> Jm(J[0]);
-      Jm.setZero();
-      Jm.block<3, 3>(0, kFrameP) = w_p_ * Matrix3d::Identity();
-      Jm.block<1, 3>(3, kFrameQ) = w_yaw_ * yaw_row;
-    }
-    return true;
-  }
-
- private:
-  Vector3d p0_;
-  Quaterniond q0_;
-  double w_p_, w_yaw_;
-};
 
 double nowMs() {
   return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();

@@ -3,6 +3,7 @@
 #include "td_vio/estimator/imu_factor.h"
 #include "td_vio/estimator/marginalization.h"
 #include "td_vio/estimator/parameter_blocks.h"
+#include "td_vio/estimator/prior_factors.h"
 #include "td_vio/estimator/reprojection_factor.h"
 #include "td_vio/estimator/time_offset_factor.h"
 #include "td_vio/math/so3.h"
@@ -183,6 +184,43 @@ TEST(TimeOffsetFactor, JacobiansAndWeight) {
   const double* p[2] = {a.data(), b.data()};
   f.Evaluate(p, &r, nullptr);
   EXPECT_NEAR(r, 0.003 / (0.005 * std::sqrt(0.05)), 1e-12);
+}
+
+TEST(FrameTdPrior, JacobianAndWeight) {
+  FrameTdPrior f(0.060, 0.02);
+  const auto x = poseVelBlock(Vector3d(1, 2, 3), Quaterniond(0.9, 0.1, -0.3, 0.2).normalized(), Vector3d(0.4, -0.2, 0.1),
+                              0.071);
+  std::string report;
+  EXPECT_LT(jacobianError(f, {x}, &report), 1e-9) << report;
+  double r;
+  const double* p[1] = {x.data()};
+  f.Evaluate(p, &r, nullptr);
+  EXPECT_NEAR(r, 0.011 / 0.02, 1e-12);
+}
+
+// At its own linearisation point and away from it (position, and a rotation
+// of about 30 deg, where the yaw row's Jr^-1 matters).
+TEST(FrameGaugePrior, JacobiansMatchCentralDifferences) {
+  const Quaterniond q0 = Quaterniond(0.8, 0.2, -0.1, 0.5).normalized();
+  const auto x0 = poseVelBlock(Vector3d(0.5, -1, 2), q0, Vector3d(0.3, 0.1, -0.2), 0.02);
+  FrameGaugePrior f(x0.data(), 1e-3, 1e-3);
+  const Quaterniond q1 = q0 * math::expQuat(Vector3d(0.3, -0.2, 0.4));
+  const auto x1 = poseVelBlock(Vector3d(0.7, -0.9, 2.1), q1, Vector3d(-0.1, 0.2, 0.0), 0.05);
+  for (const auto& x : {x0, x1}) {
+    std::string report;
+    EXPECT_LT(jacobianError(f, {x}, &report), 1e-7) << report;
+  }
+  // Residual: zero at x0; a pure rotation about world z reads as that yaw.
+  double r[4];
+  const double* p0[1] = {x0.data()};
+  f.Evaluate(p0, r, nullptr);
+  EXPECT_LT(Eigen::Map<Eigen::Vector4d>(r).norm(), 1e-12);
+  const Quaterniond q_yaw = Quaterniond(Eigen::AngleAxisd(0.01, Vector3d::UnitZ())) * q0;
+  const auto xy = poseVelBlock(Vector3d(0.5, -1, 2), q_yaw, Vector3d(0.3, 0.1, -0.2), 0.02);
+  const double* py[1] = {xy.data()};
+  f.Evaluate(py, r, nullptr);
+  EXPECT_NEAR(r[3], 0.01 / 1e-3, 1e-6);
+  EXPECT_LT(Eigen::Map<Vector3d>(r).norm(), 1e-12);
 }
 
 // Linear Gaussian chain x0 - x1 - x2 (scalars) with priors: marginalising x0
