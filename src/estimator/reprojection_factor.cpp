@@ -25,6 +25,7 @@ void FramePropagation::update(const double* s, const double* b, const Vector3d& 
   const double margin = 1e-4;
   const double td_safe = std::min(std::max(*td, cache->firstTime() - t_k + margin), cache->lastTime() - t_k - margin);
   state = cache->propagate(x, td_safe, g_w);
+  R_b_w = state.q_w_b.toRotationMatrix().transpose();
 }
 
 ReprojectionFactor::ReprojectionFactor(const Eigen::Vector2d& xy, std::shared_ptr<const FramePropagation> frame,
@@ -37,7 +38,7 @@ bool ReprojectionFactor::Evaluate(double const* const* parameters, double* resid
   const Quaterniond q_b_c = poseRotation(parameters[1]).normalized();
   Eigen::Map<const Vector3d> p_w_f(parameters[2]);
 
-  const Matrix3d R_b_w = s.q_w_b.toRotationMatrix().transpose();
+  const Matrix3d& R_b_w = frame_->R_b_w;
   const Matrix3d R_c_b = q_b_c.toRotationMatrix().transpose();
   const Vector3d f_b = R_b_w * (p_w_f - s.p_w_b);
   const Vector3d f_c = R_c_b * (f_b - p_b_c);
@@ -52,35 +53,38 @@ bool ReprojectionFactor::Evaluate(double const* const* parameters, double* resid
     }
     return true;
   }
-  r = sqrt_info_ * (f_c.head<2>() / z - xy_);
+  const double inv_z = 1.0 / z;
+  r = sqrt_info_ * (f_c.head<2>() * inv_z - xy_);
   if (!jacobians) return true;
 
+  // d r / d f_c, then through the camera: d f_c = R_c_b (d f_b), and
+  // d f_b = -R_b_w d p_prop + [f_b]x d theta_prop + R_b_w d p_w_f.
   Eigen::Matrix<double, 2, 3> J_proj;
-  J_proj << 1.0 / z, 0.0, -f_c.x() / (z * z), 0.0, 1.0 / z, -f_c.y() / (z * z);
+  J_proj << inv_z, 0.0, -f_c.x() * inv_z * inv_z, 0.0, inv_z, -f_c.y() * inv_z * inv_z;
   J_proj *= sqrt_info_;
-  // d f_c / d (propagated p, theta, v): v does not enter.
-  Eigen::Matrix<double, 3, 9> J_fc_prop = Eigen::Matrix<double, 3, 9>::Zero();
-  J_fc_prop.block<3, 3>(0, 0) = -R_c_b * R_b_w;
-  J_fc_prop.block<3, 3>(0, 3) = R_c_b * math::skew(f_b);
-  const Eigen::Matrix<double, 2, 9> J_r_prop = J_proj * J_fc_prop;
+  const Eigen::Matrix<double, 2, 3> J_fb = J_proj.lazyProduct(R_c_b);
+  const Eigen::Matrix<double, 2, 3> J_pw = J_fb.lazyProduct(R_b_w);  // = d r / d p_w_f = -d r / d p_prop
 
   if (jacobians[0]) {
-    const Eigen::Matrix<double, 2, 9> J_r_state = J_r_prop * s.J_state.leftCols<9>();  // p, theta, v
+    // Propagated p and theta w.r.t. the frame's tangent [dp, dtheta, dv] and td.
+    const Eigen::Matrix<double, 2, 3> J_th = J_fb.lazyProduct(math::skew(f_b));
     Eigen::Map<Eigen::Matrix<double, 2, 11, Eigen::RowMajor>> J(jacobians[0]);
-    J.leftCols<6>() = J_r_state.leftCols<6>();
+    const Eigen::Matrix<double, 2, 9> J9 =
+        J_th.lazyProduct(s.J_state.block<3, 9>(3, 0)) - J_pw.lazyProduct(s.J_state.block<3, 9>(0, 0));
+    J.leftCols<6>() = J9.leftCols<6>();
     J.col(6).setZero();
-    J.middleCols<3>(kFrameV) = J_r_state.rightCols<3>();
-    J.col(kFrameTd) = J_r_prop * s.J_td;
+    J.middleCols<3>(kFrameV) = J9.rightCols<3>();
+    J.col(kFrameTd) = J_th * s.J_td.segment<3>(3) - J_pw * s.J_td.segment<3>(0);
   }
   if (jacobians[1]) {
     Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J(jacobians[1]);
-    J.setZero();
-    J.leftCols<3>() = J_proj * (-R_c_b);
-    J.middleCols<3>(3) = J_proj * math::skew(f_c);
+    J.col(6).setZero();
+    J.leftCols<3>() = -J_fb;
+    J.middleCols<3>(3) = J_proj.lazyProduct(math::skew(f_c));
   }
   if (jacobians[2]) {
     Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[2]);
-    J = J_proj * R_c_b * R_b_w;
+    J = J_pw;
   }
   return true;
 }

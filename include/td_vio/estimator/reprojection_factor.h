@@ -25,6 +25,7 @@ namespace td_vio {
 struct FramePropagation {
   std::shared_ptr<PropagationCache> cache;
   PropagatedState state;
+  Eigen::Matrix3d R_b_w = Eigen::Matrix3d::Identity();  // state.q_w_b^-1, shared by the frame's residuals
   // Recomputes `state` from the parameter blocks' current values.
   void update(const double* frame, const double* bias, const Eigen::Vector3d& g_w);
 };
