@@ -363,11 +363,14 @@ void Estimator::solve(EstimatorOutput* out) {
       problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->sx, b->sx);
   }
   const double w = opt_.focal / 1.5;
+  std::map<int, double*> landmark_at;  // used landmarks' copies in the buffer
+  for (int id : used) landmark_at.emplace_hint(landmark_at.end(), id, at(landmarks_.at(id).p_w_f));
   for (const auto& f : window_)
-    for (const auto& [id, xy] : f->obs)
-      if (used.count(id))
-        problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->sx, ext,
-                                 at(landmarks_.at(id).p_w_f));
+    for (const auto& [id, xy] : f->obs) {
+      auto it = landmark_at.find(id);
+      if (it != landmark_at.end())
+        problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->sx, ext, it->second);
+    }
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
@@ -390,7 +393,11 @@ void Estimator::solve(EstimatorOutput* out) {
   // the rest only move poorly observed landmark depths (mm-level poses).
   so.function_tolerance = opt_.function_tolerance;
   // Levenberg-Marquardt starts with little damping: the prior holds the
-  // gauge, and Ceres' default (1e4) spends the first iterations growing it.
+  // gauge, and damping only slows the window along its weakly curved
+  // directions (a radius of 1e6 grows 3x per step and left 10 % of the
+  // april_c+60 solves at the iteration limit, still descending; Ceres'
+  // default 1e4 is worse). At 1e14 (no damping at all) the simulated +60 ms
+  // flight lost track once.
   so.initial_trust_region_radius = opt_.initial_trust_region_radius;
   so.max_solver_time_in_seconds = opt_.max_solver_time;
   so.num_threads = opt_.num_threads;

@@ -52,7 +52,7 @@ struct EstimatorOptions {
   int prior_landmarks = 20;
   // Ceres' relative cost change that ends a solve before max_num_iterations.
   double function_tolerance = 1e-4;
-  double initial_trust_region_radius = 1e6;  // Levenberg-Marquardt's first 1/damping
+  double initial_trust_region_radius = 1e9;  // Levenberg-Marquardt's first 1/damping
   bool gauge_prior = true;  // hold the first frame's position and yaw (1 mm, 1 mrad) at initialisation
 
   // VINS-Mono keys (estimate_td, td, rolling_shutter(_tr), estimate_extrinsic,
