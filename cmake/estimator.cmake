@@ -28,7 +28,8 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_gtest(test_pipeline test/pipeline/test_pipeline.cpp)
   target_link_libraries(test_pipeline td_vio_pipeline)
   target_compile_definitions(test_pipeline PRIVATE TD_VIO_SIM_DATA="${TD_VIO_SIM_DATA}")
-  add_dependencies(test_pipeline td_vio_sim_ci_v1_01_gs_td0 td_vio_sim_ci_v1_01_gs_tdp060)
+  # ci_v1_03_rs30_td60 (rolling shutter) is rendered by the initialiser's tests.
+  add_dependencies(test_pipeline td_vio_sim_ci_v1_01_gs_td0 td_vio_sim_ci_v1_01_gs_tdp060 td_vio_sim_ci_v1_03_rs30_td60)
 endif()
 
 # The offline runner (reads bags: ROS layer).

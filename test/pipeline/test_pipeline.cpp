@@ -49,8 +49,11 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   }
   const auto imu = readEurocImuCsv(dir + "/mav0/imu0/data.csv");
   const auto images = readEurocImageCsv(dir + "/mav0/cam0/data.csv");
+  // With a rolling shutter the frame's one pose is at the middle row, tr/2
+  // after the first row: that is the td to find.
+  const double row_shift = o.rolling_shutter ? 0.5 * o.rolling_shutter_tr : 0.0;
   std::map<long long, double> true_td;
-  for (const SimulatedFrameTime& ft : readSimulatorTdCsv(dir + "/td.csv")) true_td[ft.stamp_ns] = ft.td;
+  for (const SimulatedFrameTime& ft : readSimulatorTdCsv(dir + "/td.csv")) true_td[ft.stamp_ns] = ft.td + row_shift;
   size_t next_imu = 0;
   std::vector<EstimatorOutput> outs;
   const double t_start = images.front().stamp_ns * 1e-9;
@@ -103,6 +106,10 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
 // Measured (deterministic): ATE 0.007, 0.007 and 0.006 m, td RMS 0.7 ms;
 // bounds at about 4x and 3x for compiler and platform differences.
 constexpr double kMaxAte = 0.03, kMaxTdRms = 0.002;
+// Rolling shutter (ci_v1_03_rs30_td60, fast V1_03 segment): ATE 0.017 m, td
+// RMS 1.2 ms; simulator seeds 1 and 2: 0.027 / 0.020 m, 1.8 / 1.1 ms. Without
+// the row correction: 0.049 / 0.053 / 0.051 m and 9.0 / 2.5 / 3.3 ms.
+constexpr double kMaxAteRollingShutter = 0.035, kMaxTdRmsRollingShutter = 0.003;
 
 }  // namespace
 
@@ -129,4 +136,15 @@ TEST(Pipeline, SimulatedFlightWithInitializer) {
   EXPECT_EQ(r.resets, 0);
   EXPECT_LT(r.ate, kMaxAte);
   EXPECT_LT(r.td_rms_after_10s, kMaxTdRms);
+}
+
+// Rolling shutter (30 ms readout, +60 ms) on a fast V1_03-like flight: the
+// estimator moves each observation to the middle row's time, so td_k is the
+// offset of the middle row, 60 + 15 ms (run() compares with that).
+TEST(Pipeline, SimulatedRollingShutterFlight) {
+  const RunResult r = run("ci_v1_03_rs30_td60", true);
+  EXPECT_GT(r.estimated, 100);
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_LT(r.ate, kMaxAteRollingShutter);
+  EXPECT_LT(r.td_rms_after_10s, kMaxTdRmsRollingShutter);
 }
