@@ -3,6 +3,7 @@
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/estimator/imu_factor.h"
 #include "td_vio/estimator/parameter_blocks.h"
+#include "td_vio/estimator/prior_factors.h"
 #include "td_vio/estimator/time_offset_factor.h"
 #include "td_vio/math/so3.h"
 
@@ -23,51 +24,6 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 namespace {
-
-// Prior on the td entry of a frame block.
-class FrameTdPrior : public ceres::SizedCostFunction<1, 11> {
- public:
-  FrameTdPrior(double mean, double sigma) : mean_(mean), w_(1.0 / sigma) {}
-  bool Evaluate(double const* const* p, double* r, double** J) const override {
-    r[0] = w_ * (p[0][kFrameTd] - mean_);
-    if (J && J[0]) {
-      std::fill(J[0], J[0] + 11, 0.0);
-      J[0][kFrameTd] = w_;
-    }
-    return true;
-  }
-
- private:
-  double mean_, w_;
-};
-
-// The gauge of visual-inertial odometry (position and yaw, unobservable) held
-// at the first window frame's values: linear in the tangent space at the
-// given pose, which is all the marginalisation prior it seeds uses.
-class FrameGaugePrior : public ceres::SizedCostFunction<4, 11> {
- public:
-  FrameGaugePrior(const double* x0, double sigma_p, double sigma_yaw)
-      : p0_(x0 + kFrameP), q0_(Eigen::Map<const Quaterniond>(x0 + kFrameQ).normalized()),
-        w_p_(1.0 / sigma_p), w_yaw_(1.0 / sigma_yaw) {}
-  bool Evaluate(double const* const* p, double* r, double** J) const override {
-    const Vector3d dtheta = math::logQuat(q0_.conjugate() * Eigen::Map<const Quaterniond>(p[0] + kFrameQ).normalized());
-    const Eigen::RowVector3d yaw_row = q0_.toRotationMatrix().row(2);  // world z of a right perturbation
-    Eigen::Map<Vector3d>{r} = w_p_ * (Vector3d(p[0] + kFrameP) - p0_);
-    r[3] = w_yaw_ * yaw_row.dot(dtheta);
-    if (J && J[0]) {
-      Eigen::Map<Eigen::Matrix<double, 4, 11, Eigen::RowMajor>> Jm(J[0]);
-      Jm.setZero();
-      Jm.block<3, 3>(0, kFrameP) = w_p_ * Matrix3d::Identity();
-      Jm.block<1, 3>(3, kFrameQ) = w_yaw_ * yaw_row;
-    }
-    return true;
-  }
-
- private:
-  Vector3d p0_;
-  Quaterniond q0_;
-  double w_p_, w_yaw_;
-};
 
 double nowMs() {
   return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -407,11 +363,14 @@ void Estimator::solve(EstimatorOutput* out) {
       problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->sx, b->sx);
   }
   const double w = opt_.focal / 1.5;
+  std::map<int, double*> landmark_at;  // used landmarks' copies in the buffer
+  for (int id : used) landmark_at.emplace_hint(landmark_at.end(), id, at(landmarks_.at(id).p_w_f));
   for (const auto& f : window_)
-    for (const auto& [id, xy] : f->obs)
-      if (used.count(id))
-        problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->sx, ext,
-                                 at(landmarks_.at(id).p_w_f));
+    for (const auto& [id, xy] : f->obs) {
+      auto it = landmark_at.find(id);
+      if (it != landmark_at.end())
+        problem.AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->sx, ext, it->second);
+    }
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
@@ -434,7 +393,11 @@ void Estimator::solve(EstimatorOutput* out) {
   // the rest only move poorly observed landmark depths (mm-level poses).
   so.function_tolerance = opt_.function_tolerance;
   // Levenberg-Marquardt starts with little damping: the prior holds the
-  // gauge, and Ceres' default (1e4) spends the first iterations growing it.
+  // gauge, and damping only slows the window along its weakly curved
+  // directions (a radius of 1e6 grows 3x per step and left 10 % of the
+  // april_c+60 solves at the iteration limit, still descending; Ceres'
+  // default 1e4 is worse). At 1e14 (no damping at all) the simulated +60 ms
+  // flight lost track once.
   so.initial_trust_region_radius = opt_.initial_trust_region_radius;
   so.max_solver_time_in_seconds = opt_.max_solver_time;
   so.num_threads = opt_.num_threads;
