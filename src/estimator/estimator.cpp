@@ -483,7 +483,9 @@ std::string Estimator::checkFailure(const NavState& before) const {
   if (math::logQuat(before.q_w_b.conjugate() * x.q_w_b).norm() > 50.0 * M_PI / 180.0)
     return "rotation jumped by more than 50 deg in one frame";
   if (!x.p_w_b.allFinite() || !x.v_w_b.allFinite()) return "state is not finite";
-  if (std::abs(window_.back()->td()) > 0.3) return "time offset estimate beyond 300 ms";
+  // Beyond the initialiser's widest offset search (0.8 s): no sensor pair
+  // td_vio expects is that far apart; the estimate ran off.
+  if (std::abs(window_.back()->td()) > 1.0) return "time offset estimate beyond 1 s";
   // The estimate left the images behind (a burst of wrong IMU data, a
   // diverging solve): most landmarks stop fitting at once, or none of the
   // newest frame's many tracked features does. Bias and jump checks alone

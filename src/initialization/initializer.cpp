@@ -150,6 +150,14 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   if (opt_.enable_td_search) {
     const bool ok = searchTimeOffset(imu_, stamps, d.sfm.q_c0_c, opt_.R_b_c, opt_.td_search, &d.td, &why);
     d.ms_td = msSince(t0);
+    if (!ok && d.td.at_edge && opt_.td_search.range < opt_.td_search_max_range) {
+      const double from = opt_.td_search.range;
+      opt_.td_search.range = std::min(2.0 * from, opt_.td_search_max_range);
+      std::ostringstream ss;
+      ss << kInitializerNotice << "time offset beyond the +-" << 1e3 * from << " ms search range (best at " << 1e3 * d.td.td
+         << " ms, its edge): searching +-" << 1e3 * opt_.td_search.range << " ms from now on";
+      return fail("td", ss.str());
+    }
     if (!ok) return fail("td", why);
     td = d.td.td;
     bg = d.td.bg;

@@ -127,7 +127,7 @@ bool searchTimeOffset(const ImuBuffer& imu, const std::vector<double>& stamps,
   const double var_r = res->cost / dof;
   res->rms_rad = std::sqrt(res->cost / ra.residualCount());
   res->sigma = curvature > 0.0 ? std::sqrt(2.0 * var_r / curvature) : std::numeric_limits<double>::infinity();
-  const bool at_edge = std::abs(best) == n;
+  const bool at_edge = res->at_edge = std::abs(best) == n;
   // Distinct minimum: every offset 30 ms or more away must cost clearly more
   // (a flat curve when the rotation does not change, or a second minimum).
   res->contrast = std::numeric_limits<double>::infinity();
@@ -140,7 +140,7 @@ bool searchTimeOffset(const ImuBuffer& imu, const std::vector<double>& stamps,
     ss << "time offset not observable: best td " << res->td * 1e3 << " ms"
        << (at_edge ? " at the edge of the search range" : "") << ", sigma " << res->sigma * 1e3
        << " ms (max " << opt.max_sigma * 1e3 << " ms), contrast " << res->contrast << " (min "
-       << opt.min_contrast << "); rotate the camera more";
+       << opt.min_contrast << ")" << (at_edge ? "" : "; rotate the camera more");
     return fail(ss.str());
   }
   return true;

@@ -83,9 +83,13 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
         init->addImu(s);
         *fed_imu = s.t;
       }
+    // A frame joins once the IMU reaches past it by the search range, which
+    // the initialiser widens for large offsets.
+    const InitializerOptions& o = init->options();
+    const double margin = (o.enable_td_search ? o.td_search.range + o.td_search.coarse_step : std::abs(o.td_initial)) + 0.03;
     bool added = false;
     for (const TrackedFrame& f : frames)
-      if (f.stamp > *fed_frames) {
+      if (f.stamp > *fed_frames && !imu.empty() && imu.back().t >= f.stamp + margin) {
         init->addFrame(f);
         *fed_frames = f.stamp;
         added = true;
@@ -177,6 +181,7 @@ std::vector<EstimatorOutput> Pipeline::poll() {
         estimator_->initialize(init, init_frames_);
         if (estimator_->initialized()) init_frames_.clear();
       } else {
+        if (why.rfind(kInitializerNotice, 0) == 0) note(why.substr(sizeof(kInitializerNotice) - 1));
         last_init_why_ = why;
       }
       continue;

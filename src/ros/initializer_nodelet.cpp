@@ -91,8 +91,10 @@ class InitializerNodelet : public nodelet::Nodelet {
       if (frames_without_imu_++ == 0) NODELET_WARN("frames before the first IMU reading are dropped");
       waiting_.pop_front();
     }
-    const double margin = (options_.enable_td_search ? options_.td_search.range + options_.td_search.coarse_step
-                                                     : std::abs(options_.td_initial)) + 0.03;
+    // The initialiser's own options: it widens the offset search for large offsets.
+    const InitializerOptions& o = init_->options();
+    const double margin =
+        (o.enable_td_search ? o.td_search.range + o.td_search.coarse_step : std::abs(o.td_initial)) + 0.03;
     while (!done_ && !waiting_.empty() && !init_->imu().empty() &&
            init_->imu().back().t >= waiting_.front()->header.stamp.toSec() + margin) {
       init_->addFrame(ros_adapter::fromFeatureFrame(*waiting_.front()));
@@ -108,7 +110,10 @@ class InitializerNodelet : public nodelet::Nodelet {
     std::string why;
     InitializerDiagnostics d;
     if (!init_->tryInitialize(&st, &why, &d)) {
-      NODELET_INFO_THROTTLE(2.0, "not initialised yet: %s", why.c_str());
+      if (why.rfind(kInitializerNotice, 0) == 0)
+        NODELET_WARN("%s", why.substr(sizeof(kInitializerNotice) - 1).c_str());
+      else
+        NODELET_INFO_THROTTLE(2.0, "not initialised yet: %s", why.c_str());
       return;
     }
     std_msgs::Header h;

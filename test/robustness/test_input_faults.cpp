@@ -357,3 +357,24 @@ TEST(InputFaults, TimeOffsetJumpThatReordersFramesRestarts) {
   EXPECT_GT(checked, 50);
   EXPECT_LT(ate(r.last_segment), kMaxAte);
 }
+
+TEST(InputFaults, TimeOffsetBeyondTheSearchRange) {
+  // td 310 ms and -290 ms: outside the +-200 ms the initialiser searches by
+  // default. The best offset lands on the edge of the range, which the
+  // initialiser reports and widens (to +-400 ms) instead of clipping; it then
+  // initialises with the right offset and the estimate is as good as at 60 ms.
+  for (double shift : {0.250, -0.350}) {
+    std::vector<Event> ev = cleanEvents();
+    for (Event& e : ev)
+      if (!e.is_imu) e.stamp -= shift;
+    const Result r = run(ev);
+    print(shift > 0 ? "td 310 ms" : "td -290 ms", r);
+    EXPECT_TRUE(said(r, "time offset beyond the +-200 ms search range")) << shift;
+    EXPECT_EQ(r.stats.resets, 0);
+    ASSERT_GT(r.outputs.size(), 100u) << shift;
+    int checked = 0;
+    EXPECT_EQ(tdMisses(r, shift, 10.0, &checked), 0) << shift;
+    EXPECT_GT(checked, 60);
+    EXPECT_LT(ate(r.outputs), kMaxAte) << shift;
+  }
+}

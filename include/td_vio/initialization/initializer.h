@@ -18,6 +18,10 @@
 
 namespace td_vio {
 
+// Refusal reasons that start with this announce a change worth a log line of
+// its own (e.g. a widened offset search), not just a retry.
+constexpr char kInitializerNotice[] = "notice: ";
+
 struct InitializerOptions {
   int window_size = 11;                // K frames (VINS-Mono's WINDOW_SIZE 10 + 1)
   // A new frame makes the previous newest frame redundant (it is dropped, as
@@ -34,6 +38,10 @@ struct InitializerOptions {
   SfmOptions sfm;                      // min_parallax_px (30 px), min_correspondences, ...
   bool enable_td_search = true;
   TimeOffsetOptions td_search;         // range +-0.2 s, coarse step, refinement
+  // An offset on the edge of the search range may lie beyond it: the range
+  // doubles for the next attempts, up to this (offsets larger than the
+  // model expects are found, not clipped).
+  double td_search_max_range = 0.8;    // [s]
   double td_initial = 0.0;             // [s] used when the search is off
   bool enable_covariance_weighting = true;
   bool model_visual_noise = true;      // see AlignmentOptions::model_visual_noise

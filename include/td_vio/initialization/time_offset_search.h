@@ -40,6 +40,7 @@ struct TimeOffsetResult {
   double sigma = 0.0;       // standard deviation of td from the cost curvature [s]
   double rms_rad = 0.0;     // rotation residual RMS at td
   double contrast = 0.0;    // lowest cost 30 ms or more away / cost at the best node
+  bool at_edge = false;     // the best grid node is the first or last: the offset may lie beyond
   int evaluations = 0;
   std::vector<double> grid_td, grid_cost;  // the coarse curve, for diagnostics
 };
