@@ -137,10 +137,11 @@ void Pipeline::restart(const std::string& why, bool fresh_imu) {
   queue_.clear();
 }
 
-void Pipeline::addImage(const cv::Mat& image, double stamp) {
-  TrackedFrame f = tracker_->track(image, stamp);
+void Pipeline::addImage(const cv::Mat& image, double stamp) { addTrackedFrame(tracker_->track(image, stamp)); }
+
+void Pipeline::addTrackedFrame(const TrackedFrame& f) {
   if (f.restart) {
-    note("image stream jumped (gap or time going back) at " + std::to_string(stamp) + ": tracking restarted");
+    note("image stream jumped (gap or time going back) at " + std::to_string(f.stamp) + ": tracking restarted");
     restart("image stream jumped", false);
   }
   if (f.publish) addFeatures(f);

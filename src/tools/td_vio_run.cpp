@@ -1,6 +1,10 @@
 // td_vio_run: the offline runner. Reads a bag with the rosbag API and runs the
 // tracker, initialiser and estimator in time order, as fast as possible and
-// deterministically (solver iteration limit only, one thread), no ROS master.
+// deterministically (solver iteration limit only, one solver thread), no ROS
+// master. Reading and tracking run in a thread of their own, ahead of the
+// estimator (as the tracker nodelet does beside the estimator's): the
+// tracker does not depend on the estimate, so the result is the same as in
+// one thread.
 //
 //   td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir>
 //              [--gt <tum | EuRoC state_groundtruth csv>] [--init initializer|ground-truth]
@@ -28,9 +32,14 @@
 #include <sensor_msgs/PointCloud.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
+#include <deque>
+#include <exception>
 #include <map>
+#include <mutex>
+#include <thread>
 
 using namespace td_vio;
 
@@ -45,6 +54,51 @@ int usage(const std::string& why) {
                why.c_str());
   return 2;
 }
+
+// One input for the estimator thread, in bag order.
+struct Input {
+  enum Kind { kImu, kFrame, kFeatures, kBadImage, kBadFeatures, kEndOfPlay, kEnd };
+  Kind kind = kEnd;
+  ImuSample imu;
+  TrackedFrame frame;
+  double stamp = NAN;  // of a frame or of a dropped message
+  std::string error;   // why it was dropped
+};
+
+// Bounded queue between the reader/tracker thread and the estimator thread.
+class InputQueue {
+ public:
+  explicit InputQueue(size_t capacity) : capacity_(capacity) {}
+  // Blocks while full; false once closed (the consumer gave up).
+  bool push(Input in) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    not_full_.wait(lock, [&] { return queue_.size() < capacity_ || closed_; });
+    if (closed_) return false;
+    queue_.push_back(std::move(in));
+    not_empty_.notify_one();
+    return true;
+  }
+  Input pop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    not_empty_.wait(lock, [&] { return !queue_.empty(); });
+    Input in = std::move(queue_.front());
+    queue_.pop_front();
+    not_full_.notify_one();
+    return in;
+  }
+  void close() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+    not_full_.notify_all();
+  }
+
+ private:
+  size_t capacity_;
+  std::mutex mutex_;
+  std::condition_variable not_full_, not_empty_;
+  std::deque<Input> queue_;
+  bool closed_ = false;
+};
 
 bool endsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
@@ -178,6 +232,67 @@ int main(int argc, char** argv) {
       }
     };
 
+    // Reader/tracker thread: bag order, images tracked, bad messages marked.
+    InputQueue inputs(4000);
+    std::exception_ptr reader_error;
+    std::thread reader([&]() {
+      try {
+        FeatureTracker tracker(TrackerOptions::load(config), loadCamera(config));
+        for (int loop = 0; loop < loops; ++loop) {
+          for (const rosbag::MessageInstance& m : view) {
+            Input in;
+            if (m.getTopic() == imu_topic) {
+              sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
+              if (!imu)
+                throw std::runtime_error("'" + imu_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Imu");
+              in.kind = Input::kImu;
+              in.imu = ros_adapter::fromRos(*imu);
+            } else if (use_features) {
+              sensor_msgs::PointCloud::ConstPtr cloud = m.instantiate<sensor_msgs::PointCloud>();
+              if (!cloud)
+                throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/PointCloud");
+              in.stamp = cloud->header.stamp.toSec();
+              try {
+                in.frame = ros_adapter::fromPointCloud(*cloud);
+                in.kind = Input::kFeatures;
+              } catch (const std::invalid_argument& e) {
+                in.kind = Input::kBadFeatures;
+                in.error = e.what();
+              }
+            } else {
+              sensor_msgs::Image::ConstPtr img = m.instantiate<sensor_msgs::Image>();
+              if (!img)
+                throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Image");
+              in.stamp = img->header.stamp.toSec();
+              try {
+                in.frame = tracker.track(ros_adapter::monoImage(img), in.stamp);
+                in.kind = Input::kFrame;
+              } catch (const ImageError& e) {
+                in.kind = Input::kBadImage;
+                in.error = e.what();
+              }
+            }
+            if (!inputs.push(std::move(in))) return;
+          }
+          Input end_of_play;
+          end_of_play.kind = Input::kEndOfPlay;
+          if (!inputs.push(std::move(end_of_play))) return;
+        }
+      } catch (...) {
+        reader_error = std::current_exception();
+      }
+      inputs.push(Input());  // kEnd
+    });
+    // The reader is stopped and joined however this scope is left.
+    struct JoinReader {
+      InputQueue& q;
+      std::thread& t;
+      ~JoinReader() {
+        q.close();
+        if (t.joinable()) t.join();
+      }
+    } join_reader{inputs, reader};
+
     const auto wall0 = std::chrono::steady_clock::now();
     size_t done = 0, bad_images = 0, bad_features = 0, bad_imu = 0;
     double first_t = NAN, last_t = NAN, data_s = 0.0;  // data_s: over all plays
@@ -186,49 +301,45 @@ int main(int argc, char** argv) {
       for (; said < pipeline.stats().messages.size(); ++said)
         std::fprintf(stderr, "\ntd_vio_run: %s\n", pipeline.stats().messages[said].c_str());
     };
-    for (int loop = 0; loop < loops; ++loop) {
-      first_t = NAN;
-      for (const rosbag::MessageInstance& m : view) {
-        tell();
-        if (m.getTopic() == imu_topic) {
-          sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
-          if (!imu) throw std::runtime_error("'" + imu_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Imu");
-          if (!accepted(pipeline.addImu(ros_adapter::fromRos(*imu)))) ++bad_imu;
+    for (Input in = inputs.pop(); in.kind != Input::kEnd; in = inputs.pop()) {
+      tell();
+      switch (in.kind) {
+        case Input::kImu:
+          if (!accepted(pipeline.addImu(in.imu))) ++bad_imu;
           continue;
-        }
-        ++done;
-        if (use_features) {
-          sensor_msgs::PointCloud::ConstPtr cloud = m.instantiate<sensor_msgs::PointCloud>();
-          if (!cloud) throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/PointCloud");
-          try {
-            pipeline.addFeatures(ros_adapter::fromPointCloud(*cloud));
-          } catch (const std::invalid_argument& e) {
-            if (++bad_features <= 5) std::fprintf(stderr, "\ntd_vio_run: features dropped: %s\n", e.what());
-          }
-          last_t = cloud->header.stamp.toSec();
-        } else {
-          sensor_msgs::Image::ConstPtr img = m.instantiate<sensor_msgs::Image>();
-          if (!img) throw std::runtime_error("'" + frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Image");
-          try {
-            pipeline.addImage(ros_adapter::monoImage(img), img->header.stamp.toSec());
-          } catch (const ImageError& e) {
-            if (++bad_images <= 5) std::fprintf(stderr, "\ntd_vio_run: image dropped: %s\n", e.what());
-          }
-          last_t = img->header.stamp.toSec();
-        }
-        if (std::isnan(first_t)) first_t = last_t;
-        write(pipeline.poll());
-        if (done % 20 == 0 || done == n_frames * loops) {
-          const int width = 40, filled = static_cast<int>(width * done / (n_frames * loops));
-          std::fprintf(stderr, "\r[%s%s] %3zu%%  frame %zu/%zu", std::string(filled, '#').c_str(),
-                       std::string(width - filled, '.').c_str(), 100 * done / (n_frames * loops), done, n_frames * loops);
-        }
+        case Input::kEndOfPlay:
+          write(pipeline.poll());
+          if (!std::isnan(first_t)) data_s += last_t - first_t;
+          first_t = NAN;
+          if (!gt.empty()) play_ate.push_back(absoluteTrajectoryError(play, gt));
+          play.clear();
+          continue;
+        case Input::kFrame:
+          pipeline.addTrackedFrame(in.frame);
+          break;
+        case Input::kFeatures:
+          pipeline.addFeatures(in.frame);
+          break;
+        case Input::kBadImage:
+          if (++bad_images <= 5) std::fprintf(stderr, "\ntd_vio_run: image dropped: %s\n", in.error.c_str());
+          break;
+        case Input::kBadFeatures:
+          if (++bad_features <= 5) std::fprintf(stderr, "\ntd_vio_run: features dropped: %s\n", in.error.c_str());
+          break;
+        case Input::kEnd:
+          break;
       }
+      ++done;
+      last_t = in.stamp;
+      if (std::isnan(first_t)) first_t = last_t;
       write(pipeline.poll());
-      if (!std::isnan(first_t)) data_s += last_t - first_t;
-      if (!gt.empty()) play_ate.push_back(absoluteTrajectoryError(play, gt));
-      play.clear();
+      if (done % 20 == 0 || done == n_frames * loops) {
+        const int width = 40, filled = static_cast<int>(width * done / (n_frames * loops));
+        std::fprintf(stderr, "\r[%s%s] %3zu%%  frame %zu/%zu", std::string(filled, '#').c_str(),
+                     std::string(width - filled, '.').c_str(), 100 * done / (n_frames * loops), done, n_frames * loops);
+      }
     }
+    if (reader_error) std::rethrow_exception(reader_error);
     tell();
     std::fprintf(stderr, "\n");
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

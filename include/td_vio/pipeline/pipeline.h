@@ -71,6 +71,10 @@ class Pipeline {
   // An image (tracked here) or an external front end's features.
   void addImage(const cv::Mat& image, double stamp);
   void addFeatures(const TrackedFrame& frame);
+  // A frame from a tracker run elsewhere (e.g. in another thread, with the
+  // same options): a restart resets as addImage does, unpublished frames are
+  // only counted.
+  void addTrackedFrame(const TrackedFrame& frame);
 
   // Estimates every queued frame the IMU covers; outputs in time order.
   std::vector<EstimatorOutput> poll();
