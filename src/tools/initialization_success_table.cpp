@@ -5,7 +5,15 @@
 // with the weighting off, and with the search off, and prints the success rate
 // (scale < 5 %, gravity < 1 deg, velocity < 0.1 m/s, td within 10 ms) by td.
 //
-//   td_vio_initialization_table [-v] [--no-acc-bias] [--spacing S] [--max-scale-sigma F] <sim folder>...
+// Rolling-shutter folders are scored against the middle row's offset
+// (td + readout / 2), the time the initialiser moves every observation to.
+//
+//   td_vio_initialization_table [-v] [--acc-bias] [--methods LIST] [--spacing S] [--max-scale-sigma F] <sim folder>...
+//
+// --methods: comma-separated method numbers of the table (0 the default
+// method, 1 unweighted, 2 no td search, 3 IMU covariance only); all four by
+// default. --acc-bias: estimate the accelerometer bias in the alignment (off,
+// as the initialiser's default).
 
 #include "td_vio/initialization/evaluation.h"
 
@@ -20,18 +28,25 @@
 using namespace td_vio;
 
 int main(int argc, char** argv) {
-  bool verbose = false, acc_bias = true;
+  bool verbose = false, acc_bias = InitializerOptions().estimate_acc_bias;
+  std::vector<bool> run_method(4, true);
   double spacing = -1.0, max_scale_sigma = -1.0;
   std::vector<std::string> dirs;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-v")) verbose = true;
     else if (!std::strcmp(argv[i], "--no-acc-bias")) acc_bias = false;
+    else if (!std::strcmp(argv[i], "--acc-bias")) acc_bias = true;
+    else if (!std::strcmp(argv[i], "--methods") && i + 1 < argc) {
+      std::fill(run_method.begin(), run_method.end(), false);
+      for (const char* c = argv[++i]; *c; ++c)
+        if (*c >= '0' && *c < '0' + static_cast<int>(run_method.size())) run_method[*c - '0'] = true;
+    }
     else if (!std::strcmp(argv[i], "--spacing") && i + 1 < argc) spacing = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--max-scale-sigma") && i + 1 < argc) max_scale_sigma = std::atof(argv[++i]);
     else dirs.push_back(argv[i]);
   }
   if (dirs.empty()) {
-    std::fprintf(stderr, "usage: %s [-v] <simulator output folder>...\n", argv[0]);
+    std::fprintf(stderr, "usage: %s [-v] [--acc-bias] [--methods 0,1,2,3] [--spacing S] [--max-scale-sigma F] <simulator output folder>...\n", argv[0]);
     return 2;
   }
   const std::vector<double> tds = {0.0, 0.06, 0.12, -0.12, 0.18};
@@ -60,16 +75,21 @@ int main(int argc, char** argv) {
     opt.estimate_acc_bias = acc_bias;
     if (spacing >= 0.0) opt.min_frame_interval = spacing;
     if (max_scale_sigma >= 0.0) opt.max_scale_sigma = max_scale_sigma;
+    // With a rolling shutter the initialiser's td is the middle row's offset.
+    const double td_mid_row = opt.rolling_shutter ? 0.5 * opt.rolling_shutter_tr : 0.0;
     for (size_t t = 0; t < tds.size(); ++t) {
       const InitRecording rec = withExtraTimeOffset(base, tds[t] - base.td_true);
       if (!stationary) ++total[t];
       for (int m = 0; m < kMethods; ++m) {
+        if (!run_method[m]) continue;
         InitializerOptions o = opt;
         o.model_visual_noise = (m != 3);
         o.enable_covariance_weighting = (m != 1);
         o.enable_td_search = (m != 2);
-        const ReplayOutcome r = replayInitializer(rec, o);
-        const bool ok = stationary ? !r.initialised : r.initialised && initSucceeded(r.error, rec.td_true);
+        ReplayOutcome r = replayInitializer(rec, o);
+        const double td_scored = rec.td_true + td_mid_row;
+        if (r.initialised) r.error = evaluateInitialState(r.state, rec.gt, td_scored);
+        const bool ok = stationary ? !r.initialised : r.initialised && initSucceeded(r.error, td_scored);
         if (stationary) {
           stationary_wrong += !ok;
           ++stationary_runs;
@@ -97,6 +117,7 @@ int main(int argc, char** argv) {
               stationary_starts, stationary_wrong, stationary_runs);
   std::printf("| method | td 0 | +60 ms | +120 ms | -120 ms | +180 ms |\n|---|---|---|---|---|---|\n");
   for (int m = 0; m < kMethods; ++m) {
+    if (!run_method[m]) continue;
     std::printf("| %s |", names[m]);
     for (size_t t = 0; t < tds.size(); ++t)
       std::printf(" %.0f %% (%d/%d) |", 100.0 * success[m][t] / total[t], success[m][t], total[t]);
