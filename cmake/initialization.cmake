@@ -4,10 +4,12 @@ add_library(td_vio_initialization
   src/initialization/sfm.cpp
   src/initialization/time_offset_search.cpp
   src/initialization/visual_inertial_alignment.cpp
+  src/initialization/visual_inertial_refinement.cpp
   src/initialization/initializer.cpp
   src/initialization/evaluation.cpp
 )
-target_link_libraries(td_vio_initialization PUBLIC td_vio_core)
+# The refinement uses the estimator's preintegration factor and parameter blocks.
+target_link_libraries(td_vio_initialization PUBLIC td_vio_core td_vio_estimator)
 
 add_executable(td_vio_initialization_table src/tools/initialization_success_table.cpp)
 target_link_libraries(td_vio_initialization_table td_vio_initialization)
@@ -57,6 +59,7 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_init_gtest(test_init_sfm test/initialization/test_sfm.cpp)
   td_vio_init_gtest(test_init_alignment test/initialization/test_visual_inertial_alignment.cpp)
   td_vio_init_gtest(test_init_time_offset test/initialization/test_time_offset_search.cpp)
+  td_vio_init_gtest(test_init_refinement test/initialization/test_visual_inertial_refinement.cpp)
   td_vio_init_gtest(test_init_initializer test/initialization/test_initializer.cpp)
   td_vio_sim_dataset(ci_v1_03_rs30_td60)
   add_dependencies(test_init_initializer td_vio_sim_ci_v1_03_rs30_td60)

@@ -1,5 +1,5 @@
 // td_vio_bench_initializer: wall time of one initialisation attempt (SfM, time
-// offset search, alignment) on real data: the April-grid bag with real IMU,
+// offset search, alignment, refinement) on real data: the April-grid bag with real IMU,
 // replayed frame by frame with an attempt after every frame, as the nodelet
 // does. Prints the distribution per stage over all attempts that ran SfM.
 //
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", e.what());
     return 1;
   }
-  Stat total, sfm, td, align;
+  Stat total, sfm, td, align, refine;
   int attempts = 0, successes = 0;
   Initializer init(opt);
   size_t i = 0;
@@ -70,13 +70,15 @@ int main(int argc, char** argv) {
     sfm.add(d.ms_sfm);
     if (d.ms_td > 0) td.add(d.ms_td);
     if (d.ms_align > 0) align.add(d.ms_align);
+    if (d.ms_refine > 0) refine.add(d.ms_refine);
   }
   std::printf("%s: %d attempts over %.0f s of data (window %d, td search +-%.0f ms), %d succeeded\n\n",
               bag.c_str(), attempts, seconds, opt.window_size, 1e3 * opt.td_search.range, successes);
   std::printf("| stage [ms] | mean | median | p95 | max |\n|---|---|---|---|---|\n");
   sfm.print("SfM (essential matrix, PnP, 2-pass BA)");
   td.print("time-offset search");
-  align.print("preintegration + alignment + output");
+  align.print("preintegration + alignment");
+  refine.print("visual-inertial refinement");
   total.print("whole attempt");
   return 0;
 }

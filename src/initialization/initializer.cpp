@@ -8,6 +8,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <memory>
 #include <sstream>
 
 namespace td_vio {
@@ -16,6 +18,13 @@ namespace {
 
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Sum of the body positions' distances from the first: the scale of a window.
+double windowLength(const std::vector<NavState>& x) {
+  double len = 0.0;
+  for (const auto& s : x) len += (s.p_w_b - x[0].p_w_b).norm();
+  return len;
 }
 
 SfmFrame toSfmFrame(const TrackedFrame& f) {
@@ -193,30 +202,52 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     return fail("alignment", ss.str());
   }
   ba = a.ba;
+  d.ms_align = msSince(t0);
 
-  // World frame: z up, yaw of body 0 zero. States at the camera times t_k + td ...
+  // World frame: z up, gravity aligned. States at the camera times t_k + td.
   const Eigen::Vector3d g_w(0.0, 0.0, opt_.g_norm);
   const Eigen::Matrix3d R_w_c0 = gravityAlignedRotation(a.g_c0, af[0].R_c0_b);
-  InitialState st;
-  st.td = td;
-  st.stamps = stamps;
-  st.g_w = g_w;
-  st.R_b_c = opt_.R_b_c;
-  st.p_b_c = opt_.p_b_c;
-  st.scale = a.scale;
-  st.states.resize(K);
+  std::vector<NavState> xc(K);
   for (int k = 0; k < K; ++k) {
-    NavState x;
+    NavState& x = xc[k];
     const Eigen::Matrix3d R_w_b = R_w_c0 * af[k].R_c0_b;
     x.q_w_b = Eigen::Quaterniond(R_w_b).normalized();
     x.p_w_b = R_w_c0 * (a.scale * af[k].p_c0_c - af[k].R_c0_b * opt_.p_b_c);
     x.v_w_b = R_w_b * a.v_b[k];
     x.ba = ba;
     x.bg = bg;
-    // ... moved to the IMU times t_k by integrating the IMU backwards over td.
+  }
+  std::map<int, Eigen::Vector3d> p_w_f;
+  for (const auto& kv : d.sfm.points) p_w_f[kv.first] = R_w_c0 * (a.scale * kv.second);
+  double scale = a.scale;
+
+  if (opt_.enable_refinement) {
+    t0 = std::chrono::steady_clock::now();
+    std::vector<std::shared_ptr<const Preintegration>> shared;
+    shared.reserve(pre.size());
+    for (auto& p : pre) shared.push_back(std::make_shared<const Preintegration>(std::move(p)));
+    const double len0 = windowLength(xc);
+    const bool ok = refineVisualInertial(&xc, &p_w_f, frames, shared, opt_.R_b_c, opt_.p_b_c, g_w,
+                                         opt_.refinement, &d.refinement, &why);
+    d.ms_refine = msSince(t0);
+    if (!ok) return fail("refinement", why);
+    if (len0 > 0.0) scale *= windowLength(xc) / len0;
+  }
+
+  InitialState st;
+  st.td = td;
+  st.stamps = stamps;
+  st.g_w = g_w;
+  st.R_b_c = opt_.R_b_c;
+  st.p_b_c = opt_.p_b_c;
+  st.scale = scale;
+  st.states.resize(K);
+  for (int k = 0; k < K; ++k) {
+    NavState x = xc[k];
+    // Moved to the IMU times t_k by integrating the IMU backwards over td.
     if (td != 0.0) {
       const double tc = stamps[k] + td;
-      PropagationCache cache(tc, imu_.around(stamps[k] + 0.5 * td, 0.5 * std::abs(td) + 0.01), ba, bg);
+      PropagationCache cache(tc, imu_.around(stamps[k] + 0.5 * td, 0.5 * std::abs(td) + 0.01), x.ba, x.bg);
       const PropagatedState ps = cache.propagate(x, -td, g_w);
       x.p_w_b = ps.p_w_b;
       x.v_w_b = ps.v_w_b;
@@ -234,8 +265,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     x.v_w_b = R_fix * x.v_w_b;
     x.q_w_b = Eigen::Quaterniond(R_fix * x.q_w_b.toRotationMatrix()).normalized();
   }
-  for (const auto& kv : d.sfm.points) st.p_w_f[kv.first] = R_fix * (R_w_c0 * (a.scale * kv.second) - origin);
-  d.ms_align = msSince(t0);
+  for (const auto& kv : p_w_f) st.p_w_f[kv.first] = R_fix * (kv.second - origin);
   d.stage = "done";
   d.ms_total = msSince(t_start);
   *out = std::move(st);

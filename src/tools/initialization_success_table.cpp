@@ -2,18 +2,23 @@
 // simulator outputs (one folder per start time, rendered with td 0), each with
 // the image stamps relabelled to every offset in {0, +60, +120, -120, +180} ms,
 // through the initialiser with the covariance weighting and the td search on,
-// with the weighting off, and with the search off, and prints the success rate
+// with the weighting off, with the search off, with the IMU covariance alone
+// and without the visual-inertial refinement, and prints the success rate
 // (scale < 5 %, gravity < 1 deg, velocity < 0.1 m/s, td within 10 ms) by td.
 //
 // Rolling-shutter folders are scored against the middle row's offset
 // (td + readout / 2), the time the initialiser moves every observation to.
 //
-//   td_vio_initialization_table [-v] [--acc-bias] [--methods LIST] [--spacing S] [--max-scale-sigma F] <sim folder>...
+//   td_vio_initialization_table [-v] [--acc-bias] [--no-refine-acc-bias] [--no-refinement] [--methods LIST] [--spacing S] [--max-scale-sigma F] <sim folder>...
 //
 // --methods: comma-separated method numbers of the table (0 the default
-// method, 1 unweighted, 2 no td search, 3 IMU covariance only); all four by
-// default. --acc-bias: estimate the accelerometer bias in the alignment (off,
-// as the initialiser's default).
+// method, 1 unweighted, 2 no td search, 3 IMU covariance only, 4 the default
+// without the visual-inertial refinement); all by default. Every method but 4
+// ends with the refinement. --acc-bias: estimate the accelerometer bias in
+// the linear alignment (off, as the initialiser's default);
+// --no-refine-acc-bias: the refinement holds it instead of estimating it;
+// --no-refinement: no method ends with the refinement (the table as it was
+// before the refinement).
 
 #include "td_vio/initialization/evaluation.h"
 
@@ -29,13 +34,16 @@ using namespace td_vio;
 
 int main(int argc, char** argv) {
   bool verbose = false, acc_bias = InitializerOptions().estimate_acc_bias;
-  std::vector<bool> run_method(4, true);
+  bool refine_acc_bias = InitializerOptions().refinement.estimate_acc_bias, refine = true;
+  std::vector<bool> run_method(5, true);
   double spacing = -1.0, max_scale_sigma = -1.0;
   std::vector<std::string> dirs;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-v")) verbose = true;
     else if (!std::strcmp(argv[i], "--no-acc-bias")) acc_bias = false;
     else if (!std::strcmp(argv[i], "--acc-bias")) acc_bias = true;
+    else if (!std::strcmp(argv[i], "--no-refine-acc-bias")) refine_acc_bias = false;
+    else if (!std::strcmp(argv[i], "--no-refinement")) refine = false;
     else if (!std::strcmp(argv[i], "--methods") && i + 1 < argc) {
       std::fill(run_method.begin(), run_method.end(), false);
       for (const char* c = argv[++i]; *c; ++c)
@@ -50,9 +58,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::vector<double> tds = {0.0, 0.06, 0.12, -0.12, 0.18};
-  constexpr int kMethods = 4;
+  constexpr int kMethods = 5;
   const char* names[kMethods] = {"weighted + td search", "unweighted (L2) + td search",
-                                 "weighted, no td search", "IMU covariance only + td search"};
+                                 "weighted, no td search", "IMU covariance only + td search",
+                                 "weighted + td search, no refinement"};
   int success[kMethods][5] = {}, total[5] = {};
   double ms_sum = 0.0, ms_max = 0.0, t_init_sum = 0.0;
   int ms_n = 0, n_init = 0, stationary_starts = 0, stationary_runs = 0, stationary_wrong = 0;
@@ -73,6 +82,8 @@ int main(int argc, char** argv) {
     InitializerOptions opt = InitializerOptions::load(base.config);
     opt.td_initial = 0.0;
     opt.estimate_acc_bias = acc_bias;
+    opt.refinement.estimate_acc_bias = refine_acc_bias;
+    opt.enable_refinement = refine;
     if (spacing >= 0.0) opt.min_frame_interval = spacing;
     if (max_scale_sigma >= 0.0) opt.max_scale_sigma = max_scale_sigma;
     // With a rolling shutter the initialiser's td is the middle row's offset.
@@ -86,6 +97,7 @@ int main(int argc, char** argv) {
         o.model_visual_noise = (m != 3);
         o.enable_covariance_weighting = (m != 1);
         o.enable_td_search = (m != 2);
+        o.enable_refinement = o.enable_refinement && (m != 4);
         ReplayOutcome r = replayInitializer(rec, o);
         const double td_scored = rec.td_true + td_mid_row;
         if (r.initialised) r.error = evaluateInitialState(r.state, rec.gt, td_scored);

@@ -1,8 +1,9 @@
 #pragma once
 // The initialiser (paper section 5): collects a window of K frames and the
 // IMU, runs vision-only SfM, a coarse camera-IMU time-offset search on the
-// rotations, the gyroscope bias, and the uncertainty-aware visual-inertial
-// alignment; hands an InitialState to the estimator. Refuses (with the reason)
+// rotations, the gyroscope bias, the uncertainty-aware visual-inertial
+// alignment and a short visual-inertial bundle adjustment of the window;
+// hands an InitialState to the estimator. Refuses (with the reason)
 // when parallax, features or IMU excitation are too low, and retries on later
 // frames. ROS-free.
 
@@ -12,6 +13,7 @@
 #include "td_vio/initialization/sfm.h"
 #include "td_vio/initialization/time_offset_search.h"
 #include "td_vio/initialization/visual_inertial_alignment.h"
+#include "td_vio/initialization/visual_inertial_refinement.h"
 
 #include <deque>
 #include <string>
@@ -41,6 +43,10 @@ struct InitializerOptions {
   // Refused (and retried on later frames) when the alignment's relative scale
   // standard deviation exceeds this: too little acceleration for the scale.
   double max_scale_sigma = 0.02;
+  // After the alignment: a short visual-inertial bundle adjustment of the
+  // window (poses, velocities, biases, landmarks; gravity and td held).
+  bool enable_refinement = true;
+  RefinementOptions refinement;
   // Rolling shutter (rolling_shutter, rolling_shutter_tr, image_height of the
   // YAML): each observation is moved along its image velocity to the middle
   // row's time, so that one pose per image fits the SfM; td is then the
@@ -63,8 +69,9 @@ struct InitializerDiagnostics {
   SfmResult sfm;
   TimeOffsetResult td;
   AlignmentResult alignment;
+  RefinementResult refinement;
   double acc_excitation = 0.0;
-  double ms_sfm = 0.0, ms_td = 0.0, ms_align = 0.0, ms_total = 0.0;
+  double ms_sfm = 0.0, ms_td = 0.0, ms_align = 0.0, ms_refine = 0.0, ms_total = 0.0;
   std::string stage;  // where the attempt stopped ("done" on success)
 };
 
