@@ -42,7 +42,10 @@ struct InitializerOptions {
   bool estimate_acc_bias = false;      // see AlignmentOptions::estimate_acc_bias
   // Refused (and retried on later frames) when the alignment's relative scale
   // standard deviation exceeds this: too little acceleration for the scale.
-  double max_scale_sigma = 0.02;
+  // 3 % with the refinement, which brings the scale much closer than the
+  // linear alignment's sigma (on the 40-start table: largest scale error
+  // 2.1 % at this gate; without the refinement 2 % gave up to 4.8 %).
+  double max_scale_sigma = 0.03;
   // After the alignment: a short visual-inertial bundle adjustment of the
   // window (poses, velocities, biases, landmarks; gravity and td held).
   bool enable_refinement = true;
