@@ -112,12 +112,13 @@ ReplayOutcome replayInitializer(const InitRecording& rec, const InitializerOptio
   ReplayOutcome out;
   Initializer init(options);
   size_t i = 0;
-  const double lead = options.td_search.range + options.td_search.coarse_step + 0.05;
   double ms_sum = 0.0;
   int timed = 0;
   for (const auto& f : rec.frames) {
     if (f.stamp < t_begin - 10.0) continue;
     if (f.stamp > t_end) break;
+    // IMU past the frame by the search range, which the initialiser may widen.
+    const double lead = init.options().td_search.range + init.options().td_search.coarse_step + 0.05;
     while (i < rec.imu.size() && rec.imu[i].t <= f.stamp + lead) init.addImu(rec.imu[i++]);
     init.addFrame(f);
     if (f.stamp < t_begin || !init.windowFull()) continue;

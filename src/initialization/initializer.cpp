@@ -159,7 +159,11 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   if (opt_.enable_td_search) {
     const bool ok = searchTimeOffset(imu_, stamps, d.sfm.q_c0_c, opt_.R_b_c, opt_.td_search, &d.td, &why);
     d.ms_td = msSince(t0);
-    if (!ok && d.td.at_edge && opt_.td_search.range < opt_.td_search_max_range) {
+    // Widened only while the cost still falls towards the edge (10 % below
+    // anything 30 ms or more inside: 1.16-1.5 at a true 310 ms), not for the
+    // flat curve of a window without rotation (1.00 on the april bags).
+    if (!ok && d.td.at_edge && d.td.contrast >= 1.1 &&
+        opt_.td_search.range < opt_.td_search_max_range) {
       const double from = opt_.td_search.range;
       opt_.td_search.range = std::min(2.0 * from, opt_.td_search_max_range);
       std::ostringstream ss;
