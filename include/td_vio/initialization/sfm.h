@@ -31,7 +31,7 @@ struct SfmOptions {
   int min_pnp_points = 10;          // triangulated points a frame must see to be registered
   double max_reprojection_px = 4.0; // points beyond this after BA are dropped
   double max_final_rms_px = 2.0;    // BA result rejected beyond this
-  int max_ba_iterations = 20;       // of the second bundle-adjustment pass (half in the first)
+  int max_ba_iterations = 10;       // of the second bundle-adjustment pass (half in the first)
   double max_ba_seconds = 0.03;     // per pass
 };
 
