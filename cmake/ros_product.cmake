@@ -98,38 +98,26 @@ if(CATKIN_ENABLE_TESTING)
 endif()
 
 if(CATKIN_ENABLE_TESTING)
-  # rostest: a burst of wrong IMU data mid-flight; detected, re-initialised, accurate again.
-  set(TD_VIO_FAULT_BAG ${TD_VIO_SIM_DATA}/ci_v1_01_gs_tdp060_imu_burst.bag)
-  add_custom_command(OUTPUT ${TD_VIO_FAULT_BAG}
-    COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_fault_bag.py
-            ${TD_VIO_SIM_BAG}/sim.bag ${TD_VIO_FAULT_BAG} --start 10.0 --duration 0.5
-    DEPENDS ${TD_VIO_SIM_BAG}/sim.bag ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_fault_bag.py
-    COMMENT "td_vio: bag with an IMU burst")
-  add_custom_target(td_vio_fault_bag DEPENDS ${TD_VIO_FAULT_BAG})
-  # Ordered after the bag it copies: a file dependency alone lets make -j2
-  # read the simulated bag while it is still being written.
-  add_dependencies(td_vio_fault_bag td_vio_sim_bag_ci_v1_01_gs_tdp060)
-  add_dependencies(tests td_vio_fault_bag)
-  td_vio_rostest(fault_recovery
-    ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${TD_VIO_FAULT_BAG}
-         output_path:=${CMAKE_BINARY_DIR}/test_output/fault_recovery
-    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} td_vio_fault_bag)
-endif()
-
-if(CATKIN_ENABLE_TESTING)
-  # rostest: bad input (late IMU, colour / 16-bit / wrong-size images, duplicate,
-  # NaN and reordered IMU) and a loop back to the bag's start.
-  set(TD_VIO_INPUT_FAULT_BAG ${TD_VIO_SIM_DATA}/ci_v1_01_gs_tdp060_input_faults.bag)
-  add_custom_command(OUTPUT ${TD_VIO_INPUT_FAULT_BAG}
-    COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_input_fault_bag.py
-            ${TD_VIO_SIM_BAG}/sim.bag ${TD_VIO_INPUT_FAULT_BAG}
-    DEPENDS ${TD_VIO_SIM_BAG}/sim.bag ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/make_input_fault_bag.py
-    COMMENT "td_vio: bag with input faults and a loop")
-  add_custom_target(td_vio_input_fault_bag DEPENDS ${TD_VIO_INPUT_FAULT_BAG})
-  add_dependencies(td_vio_input_fault_bag td_vio_sim_bag_ci_v1_01_gs_tdp060)
-  add_dependencies(tests td_vio_input_fault_bag)
-  td_vio_rostest(input_faults
-    ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${TD_VIO_INPUT_FAULT_BAG}
-         output_path:=${CMAKE_BINARY_DIR}/test_output/input_faults
-    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} td_vio_input_fault_bag)
+  # A rostest on a copy of the simulated bag that test/ros/<script> (with the
+  # remaining arguments) makes with a fault in it, played through euroc.launch.
+  macro(td_vio_fault_bag_rostest name bag script)
+    set(_bag ${TD_VIO_SIM_DATA}/${bag})
+    add_custom_command(OUTPUT ${_bag}
+      COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/${script} ${TD_VIO_SIM_BAG}/sim.bag ${_bag} ${ARGN}
+      DEPENDS ${TD_VIO_SIM_BAG}/sim.bag ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/${script}
+      COMMENT "td_vio: ${bag}")
+    add_custom_target(td_vio_${name}_bag DEPENDS ${_bag})
+    # Ordered after the bag it copies: a file dependency alone lets make -j2
+    # read the simulated bag while it is still being written.
+    add_dependencies(td_vio_${name}_bag td_vio_sim_bag_ci_v1_01_gs_tdp060)
+    add_dependencies(tests td_vio_${name}_bag)
+    td_vio_rostest(${name}
+      ARGS data:=${TD_VIO_SIM_BAG} fault_bag:=${_bag} output_path:=${CMAKE_BINARY_DIR}/test_output/${name}
+      DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} td_vio_${name}_bag)
+  endmacro()
+  # A burst of wrong IMU data mid-flight; detected, re-initialised, accurate again.
+  td_vio_fault_bag_rostest(fault_recovery ci_v1_01_gs_tdp060_imu_burst.bag make_fault_bag.py --start 10.0 --duration 0.5)
+  # Bad input (late IMU, colour / 16-bit / wrong-size images, duplicate, NaN
+  # and reordered IMU) and a loop back to the bag's start.
+  td_vio_fault_bag_rostest(input_faults ci_v1_01_gs_tdp060_input_faults.bag make_input_fault_bag.py)
 endif()
