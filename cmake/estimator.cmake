@@ -17,7 +17,7 @@ if(CATKIN_ENABLE_TESTING)
 endif()
 
 # Pipeline (tracker -> initialiser -> estimator), ROS-free.
-add_library(td_vio_pipeline src/pipeline/pipeline.cpp)
+add_library(td_vio_pipeline src/pipeline/pipeline.cpp src/pipeline/run_summary.cpp)
 target_link_libraries(td_vio_pipeline PUBLIC td_vio_estimator td_vio_initialization)
 install(TARGETS td_vio_pipeline
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -25,6 +25,8 @@ install(TARGETS td_vio_pipeline
 
 if(CATKIN_ENABLE_TESTING)
   td_vio_sim_dataset(ci_v1_01_gs_tdp060)
+  td_vio_gtest(test_run_summary test/pipeline/test_run_summary.cpp)
+  target_link_libraries(test_run_summary td_vio_pipeline)
   td_vio_gtest(test_pipeline test/pipeline/test_pipeline.cpp)
   target_link_libraries(test_pipeline td_vio_pipeline)
   target_compile_definitions(test_pipeline PRIVATE TD_VIO_SIM_DATA="${TD_VIO_SIM_DATA}")

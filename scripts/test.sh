@@ -66,19 +66,20 @@ if find "$REPO/test" -name 'test_*.py' | grep -q .; then
   echo "td_vio tests: pytest"
   "$REPO/.venv/bin/python" -m pytest "$REPO/test" -q -p no:cacheprovider --junitxml="$WS/pytest.xml"
   rc=$?
-  if [ $rc -ne 0 ] && [ $rc -ne 5 ]; then status=1; fi
+  # 5: no test collected, a broken test tree rather than a pass.
+  if [ $rc -ne 0 ]; then status=1; fi
 fi
 
 # One total over all runners: gtest XML once per test case, a rostest as one
 # case (its own XML records a crashed or timed-out test node as a failure).
-read -r passed failed < <(/usr/bin/python3 - "$WS/build/test_results" "$WS/pytest.xml" <<'PY'
+read -r passed failed skipped < <(/usr/bin/python3 - "$WS/build/test_results" "$WS/pytest.xml" <<'PY'
 import glob, os, sys
 import xml.etree.ElementTree as ET
 files = glob.glob(os.path.join(sys.argv[1], "**", "gtest-*.xml"), recursive=True)
 files += glob.glob(os.path.join(sys.argv[1], "**", "rostest-*.xml"), recursive=True)
 if os.path.exists(sys.argv[2]):
     files.append(sys.argv[2])
-passed = failed = 0
+passed = failed = skipped = 0
 for f in files:
     try:
         root = ET.parse(f).getroot()
@@ -88,9 +89,11 @@ for f in files:
     for case in root.iter("testcase"):
         if case.find("failure") is not None or case.find("error") is not None:
             failed += 1
-        elif case.find("skipped") is None and case.get("status", "run") != "notrun":
+        elif case.find("skipped") is not None or case.get("status", "run") == "notrun":
+            skipped += 1
+        else:
             passed += 1
-print(passed, failed)
+print(passed, failed, skipped)
 PY
 )
 rm -f "$WS/pytest.xml"
@@ -100,5 +103,7 @@ if [ "${passed:-0}" -eq 0 ]; then
 fi
 [ "${failed:-0}" -eq 0 ] || status=1
 echo "td_vio tests: finished in $(( $(date +%s) - start )) s, exit $status"
-echo "td_vio: ${passed:-0} passed, ${failed:-0} failed"
+# A skipped test did not show that its behaviour works: it fails the run.
+[ "${skipped:-0}" -eq 0 ] || status=1
+echo "td_vio: ${passed:-0} passed, ${failed:-0} failed, ${skipped:-0} skipped"
 exit $status

@@ -224,10 +224,14 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     triangulate();
     // Until keyframes leave, nothing but damping would hold the gauge; the
     // prior carries it on through the landmarks it keeps.
-    if (opt_.gauge_prior) {
+    // The initialiser's offset enters as a prior on the first frame's td_k
+    // with its uncertainty: a wide one when the search could not see it.
+    const bool td_prior = opt_.estimate_td && init.td_sigma > 0.0 && std::isfinite(init.td_sigma);
+    if (opt_.gauge_prior || td_prior) {
       auto m = std::make_shared<Marginalization>();
       Frame* f0 = window_.front().get();
-      m->addFactor(std::make_unique<FrameGaugePrior>(f0->x, 1e-3, 1e-3), nullptr, {f0->x}, {});
+      if (opt_.gauge_prior) m->addFactor(std::make_unique<FrameGaugePrior>(f0->x, 1e-3, 1e-3), nullptr, {f0->x}, {});
+      if (td_prior) m->addFactor(std::make_unique<FrameTdPrior>(init.td, init.td_sigma), nullptr, {f0->x}, {});
       if (m->marginalize()) prior_ = m;
     }
   } else {

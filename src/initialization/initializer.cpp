@@ -56,6 +56,8 @@ Initializer::Initializer(const InitializerOptions& options) : opt_(options) {}
 void Initializer::reset() {
   window_.clear();
   imu_ = ImuBuffer();
+  last_attempt_stamp_ = -1e300;
+  last_why_not_.clear();
 }
 
 bool Initializer::addImu(const ImuSample& s) { return accepted(imu_.push(s)); }
@@ -80,13 +82,30 @@ void Initializer::addFrame(const TrackedFrame& frame) {
 }
 
 bool Initializer::tryInitialize(InitialState* out, std::string* why_not, InitializerDiagnostics* diag) {
-  try {
-    return attempt(out, why_not, diag);
-  } catch (const std::exception& e) {
-    if (diag) diag->stage = "error";
-    if (why_not) *why_not = std::string("initialisation attempt failed: ") + e.what();
+  if (diag) *diag = InitializerDiagnostics();
+  // A refused window is tried again only after min_attempt_interval of data;
+  // until then the last attempt's reason stands.
+  if (windowFull() && !last_why_not_.empty() &&
+      window_.back().stamp - last_attempt_stamp_ < opt_.min_attempt_interval - 1e-6) {
+    if (diag) diag->stage = "waiting";
+    if (why_not) *why_not = last_why_not_;
     return false;
   }
+  std::string why;
+  bool ok = false;
+  try {
+    ok = attempt(out, &why, diag);
+  } catch (const std::exception& e) {
+    if (diag) diag->stage = "error";
+    why = std::string("initialisation attempt failed: ") + e.what();
+  }
+  if (diag) diag->attempted = windowFull();
+  if (windowFull()) {
+    last_attempt_stamp_ = window_.back().stamp;
+    last_why_not_ = ok ? "" : why;
+  }
+  if (why_not) *why_not = why;
+  return ok;
 }
 
 bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDiagnostics* diag) {
@@ -106,19 +125,14 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     ss << "collecting frames (" << K << "/" << opt_.window_size << ")";
     return fail("window", ss.str());
   }
-  for (int k = 0; k < K; ++k)
-    if (static_cast<int>(window_[k].size()) < opt_.min_features) {
-      std::ostringstream ss;
-      ss << "too few features: " << window_[k].size() << " in frame " << k << " (min " << opt_.min_features << ")";
-      return fail("features", ss.str());
-    }
   const double margin = (opt_.enable_td_search ? opt_.td_search.range + opt_.td_search.coarse_step
                                                : std::abs(opt_.td_initial)) + 0.02;
   if (imu_.empty() || imu_.front().t > window_.front().stamp - margin ||
       imu_.back().t < window_.back().stamp + margin)
     return fail("imu", "waiting for IMU to cover the window (+- the time-offset search range)");
 
-  // IMU excitation: spread of the mean specific force over the frame intervals.
+  // IMU excitation (diagnostics only: a weakly excited window starts with an
+  // uncertain scale, which the estimator refines; VINS-Mono does not refuse either).
   {
     std::vector<Eigen::Vector3d> means;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -134,12 +148,6 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     double var = 0.0;
     for (const auto& m : means) var += (m - mean).squaredNorm();
     d.acc_excitation = std::sqrt(var / means.size());
-    if (d.acc_excitation < opt_.min_acc_excitation) {
-      std::ostringstream ss;
-      ss.precision(3);
-      ss << "IMU excitation too low: " << d.acc_excitation << " m/s^2 (min " << opt_.min_acc_excitation << ")";
-      return fail("excitation", ss.str());
-    }
   }
 
   // Vision-only SfM (up to scale, in camera 0).
@@ -155,13 +163,14 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   // Time offset from the rotations (with the gyroscope bias).
   t0 = std::chrono::steady_clock::now();
   double td = opt_.td_initial;
+  double td_sigma = opt_.td_sigma_unobserved;
   Eigen::Vector3d bg = Eigen::Vector3d::Zero();
   if (opt_.enable_td_search) {
     const bool ok = searchTimeOffset(imu_, stamps, d.sfm.q_c0_c, opt_.R_b_c, opt_.td_search, &d.td, &why);
     d.ms_td = msSince(t0);
     // Widened only while the cost still falls towards the edge (10 % below
-    // anything 30 ms or more inside: 1.16-1.5 at a true 310 ms), not for the
-    // flat curve of a window without rotation (1.00 on the april bags).
+    // anything 30 ms or more inside), not for the flat curve of a window
+    // without rotation.
     if (!ok && d.td.at_edge && d.td.contrast >= 1.1 &&
         opt_.td_search.range < opt_.td_search_max_range) {
       const double from = opt_.td_search.range;
@@ -171,10 +180,20 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
          << " ms, its edge): searching +-" << 1e3 * opt_.td_search.range << " ms from now on";
       return fail("td", ss.str());
     }
-    if (!ok) return fail("td", why);
-    td = d.td.td;
-    bg = d.td.bg;
+    if (d.td.evaluations == 0) return fail("td", why);  // the IMU does not cover the search yet
+    if (ok) {
+      td = d.td.td;
+      td_sigma = std::max(d.td.sigma, opt_.td_sigma_min);
+      bg = d.td.bg;
+    } else if (!d.td.at_edge && std::isfinite(d.td.sigma) && d.td.contrast >= opt_.td_weak_contrast) {
+      // A weak minimum is still the best guess; the window refines it.
+      td = d.td.td;
+      td_sigma = std::max(d.td.sigma, opt_.td_sigma_weak);
+      bg = d.td.bg;
+    }
   }
+  d.td_used = td;
+  d.td_sigma_used = td_sigma;
 
   // Preintegration between the camera times t_k + td, gyroscope bias, alignment.
   t0 = std::chrono::steady_clock::now();
@@ -205,14 +224,6 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     return fail("alignment", why);
   }
   const AlignmentResult& a = d.alignment;
-  if (a.scale_sigma > opt_.max_scale_sigma * a.scale) {
-    d.ms_align = msSince(t0);
-    std::ostringstream ss;
-    ss.precision(3);
-    ss << "scale not observable enough: sigma " << 100.0 * a.scale_sigma / a.scale << " % (max "
-       << 100.0 * opt_.max_scale_sigma << " %); accelerate more";
-    return fail("alignment", ss.str());
-  }
   ba = a.ba;
   d.ms_align = msSince(t0);
 
@@ -243,11 +254,19 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
                                          opt_.refinement, &d.refinement, &why);
     d.ms_refine = msSince(t0);
     if (!ok) return fail("refinement", why);
+    if (d.refinement.rms_px > opt_.max_refined_rms_px) {
+      std::ostringstream ss;
+      ss.precision(3);
+      ss << "refined window does not fit the images: reprojection RMS " << d.refinement.rms_px << " px (max "
+         << opt_.max_refined_rms_px << " px)";
+      return fail("refinement", ss.str());
+    }
     if (len0 > 0.0) scale *= windowLength(xc) / len0;
   }
 
   InitialState st;
   st.td = td;
+  st.td_sigma = td_sigma;
   st.stamps = stamps;
   st.g_w = g_w;
   st.R_b_c = opt_.R_b_c;

@@ -67,12 +67,36 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
   };
 }
 
+void perturbInitialState(const InitialStateError& e, InitialState* st) {
+  if (st->states.empty()) return;
+  const Eigen::Matrix3d R_tilt = Eigen::AngleAxisd(e.gravity_deg * M_PI / 180.0, Vector3d::UnitX()).toRotationMatrix();
+  const Vector3d origin = st->states.front().p_w_b;
+  for (NavState& x : st->states) {
+    x.p_w_b = origin + R_tilt * ((1.0 + e.scale) * (x.p_w_b - origin));
+    x.v_w_b = R_tilt * ((1.0 + e.scale) * x.v_w_b);
+    x.q_w_b = Quaterniond(R_tilt * x.q_w_b.toRotationMatrix()).normalized();
+  }
+  for (auto& [id, p] : st->p_w_f) p = origin + R_tilt * ((1.0 + e.scale) * (p - origin));
+  st->td += e.td;
+  st->td_sigma = e.td_sigma;
+}
+
+InitializerFn perturbedInitializer(InitializerFn init, const InitialStateError& e) {
+  return [init = std::move(init), e](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu, InitialState* out,
+                                     std::string* why) {
+    if (!init(frames, imu, out, why)) return false;
+    perturbInitialState(e, out);
+    return true;
+  };
+}
+
 InitializerFn visualInertialInitializer(const InitializerOptions& options) {
   auto init = std::make_shared<Initializer>(options);
   auto fed_frames = std::make_shared<double>(-1e300);
   auto fed_imu = std::make_shared<double>(-1e300);
-  return [init, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
-                                     InitialState* out, std::string* why) {
+  auto last_why = std::make_shared<std::string>();
+  return [init, fed_frames, fed_imu, last_why](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
+                                               InitialState* out, std::string* why) {
     // Time went back (a restarted stream): start from nothing.
     if ((!imu.empty() && imu.back().t < *fed_imu) || (!frames.empty() && frames.back().stamp < *fed_frames)) {
       init->reset();
@@ -94,14 +118,20 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
         *fed_frames = f.stamp;
         added = true;
       }
-    if (!added || !init->windowFull()) {
-      *why = "collecting frames";
+    if (!init->windowFull()) {
+      *why = "collecting frames (" + std::to_string(init->windowSize()) + "/" + std::to_string(o.window_size) + ")";
+      return false;
+    }
+    if (!added) {  // nothing new to try: the last attempt's reason stands
+      *why = last_why->empty() ? "waiting for IMU past the newest frame" : *last_why;
       return false;
     }
     if (init->tryInitialize(out, why)) {
       init->reset();
+      last_why->clear();
       return true;
     }
+    *last_why = *why;
     return false;
   };
 }
@@ -180,7 +210,12 @@ std::vector<EstimatorOutput> Pipeline::poll() {
       std::string why;
       if (init_ && init_(init_frames_, estimator_->imu(), &init, &why)) {
         estimator_->initialize(init, init_frames_);
-        if (estimator_->initialized()) init_frames_.clear();
+        if (estimator_->initialized()) {
+          init_frames_.clear();
+          last_init_why_.clear();
+        } else {
+          last_init_why_ = "estimator refused the initial state: " + estimator_->failureReason();
+        }
       } else {
         if (why.rfind(kInitializerNotice, 0) == 0) note(why.substr(sizeof(kInitializerNotice) - 1));
         last_init_why_ = why;

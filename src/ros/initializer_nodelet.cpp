@@ -38,6 +38,7 @@ class InitializerNodelet : public nodelet::Nodelet {
     std::string imu_topic;
     const bool ok = ros_adapter::loadNodeletConfig(pnh, [&](const std::string& config) {
       options_ = InitializerOptions::load(config);
+      options_.setLiveTimeLimits();
       imu_topic = YamlReader(config).text("imu_topic");
     });
     if (!ok) return;

@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   bool verbose = false, acc_bias = InitializerOptions().estimate_acc_bias;
   bool refine_acc_bias = InitializerOptions().refinement.estimate_acc_bias, refine = true;
   std::vector<bool> run_method(5, true);
-  double spacing = -1.0, max_scale_sigma = -1.0;
+  double spacing = -1.0;
   std::vector<std::string> dirs;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-v")) verbose = true;
@@ -50,11 +50,10 @@ int main(int argc, char** argv) {
         if (*c >= '0' && *c < '0' + static_cast<int>(run_method.size())) run_method[*c - '0'] = true;
     }
     else if (!std::strcmp(argv[i], "--spacing") && i + 1 < argc) spacing = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--max-scale-sigma") && i + 1 < argc) max_scale_sigma = std::atof(argv[++i]);
     else dirs.push_back(argv[i]);
   }
   if (dirs.empty()) {
-    std::fprintf(stderr, "usage: %s [-v] [--acc-bias] [--methods 0,1,2,3] [--spacing S] [--max-scale-sigma F] <simulator output folder>...\n", argv[0]);
+    std::fprintf(stderr, "usage: %s [-v] [--acc-bias] [--methods 0,1,2,3] [--spacing S] <simulator output folder>...\n", argv[0]);
     return 2;
   }
   const std::vector<double> tds = {0.0, 0.06, 0.12, -0.12, 0.18};
@@ -85,7 +84,6 @@ int main(int argc, char** argv) {
     opt.refinement.estimate_acc_bias = refine_acc_bias;
     opt.enable_refinement = refine;
     if (spacing >= 0.0) opt.min_frame_interval = spacing;
-    if (max_scale_sigma >= 0.0) opt.max_scale_sigma = max_scale_sigma;
     // With a rolling shutter the initialiser's td is the middle row's offset.
     const double td_mid_row = opt.rolling_shutter ? 0.5 * opt.rolling_shutter_tr : 0.0;
     for (size_t t = 0; t < tds.size(); ++t) {

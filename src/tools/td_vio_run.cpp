@@ -8,19 +8,21 @@
 //
 //   td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir>
 //              [--gt <tum | EuRoC state_groundtruth csv>] [--init initializer|ground-truth]
-//              [--features] [--td-mode per-frame|single|off] [--realtime] [--loop N]
+//              [--features] [--td-mode per-frame|single|off] [--realtime] [--loop N] [--help]
 //
 // Inputs: imu_topic and image_topic from the YAML, or (with --features, or
 // when the bag has no images) an external front end's VINS-Mono PointCloud on
 // /feature_tracker/feature. Outputs in --out: vins_result_no_loop.csv
 // (VINS-Mono format), trajectory.tum (body poses at the corrected times, for
-// evo), td_bias.csv, timing.csv (with resident memory and queue sizes).
+// evo), td_bias.csv, timing.csv (with resident memory and queue sizes),
+// summary.json (first estimate, coverage, resets, speed, ATE).
 // --loop N plays the bag N times with its own stamps, as `rosbag play -l`
 // does: time jumps back at every loop and td_vio restarts (a long-run test).
 
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/io/trajectory_writer.h"
 #include "td_vio/pipeline/pipeline.h"
+#include "td_vio/pipeline/run_summary.h"
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/image_conversions.h"
 #include "td_vio/ros/imu_conversions.h"
@@ -37,6 +39,7 @@
 #include <cstring>
 #include <deque>
 #include <exception>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -45,15 +48,33 @@ using namespace td_vio;
 
 namespace {
 
+const char kUsage[] =
+    "usage: td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir> [--gt <tum|csv>]\n"
+    "                  [--init initializer|ground-truth] [--features] [--td-mode per-frame|single|off] [--realtime]\n"
+    "                  [--loop N] [--init-error S,G,T] [--help]\n"
+    "\n"
+    "Runs td_vio's tracker, initialiser and estimator on a bag, deterministically (solver iteration\n"
+    "limits only; --realtime applies max_solver_time and two solver threads instead).\n"
+    "  --config    VINS-Mono YAML (imu_topic, image_topic, camera, IMU noise, extrinsics, td)\n"
+    "  --bag       bag with imu_topic and image_topic, or /feature_tracker/feature (PointCloud)\n"
+    "  --out       folder for vins_result_no_loop.csv, trajectory.tum, td_bias.csv, timing.csv, summary.json\n"
+    "  --gt        ground truth (TUM or EuRoC state_groundtruth_estimate0/data.csv): prints the ATE\n"
+    "  --init      initializer (default) or ground-truth (needs --gt)\n"
+    "  --features  read /feature_tracker/feature even when the bag has images\n"
+    "  --td-mode   per-frame (default), single (one td for the window) or off\n"
+    "  --loop N    play the bag N times, as rosbag play -l does\n"
+    "  --init-error S,G,T  start off by a relative scale S, a tilt of G deg against gravity and T s\n"
+    "              of time offset (with a 50 ms td prior): how the estimator converges from it\n"
+    "  --help      this text\n";
+
 int usage(const std::string& why) {
-  std::fprintf(stderr,
-               "td_vio_run: %s\n"
-               "usage: td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir> [--gt <tum|csv>]\n"
-               "                  [--init initializer|ground-truth] [--features] [--td-mode per-frame|single|off] [--realtime]\n"
-               "                  [--loop N]\n",
-               why.c_str());
+  std::fprintf(stderr, "td_vio_run: %s\n%s", why.c_str(), kUsage);
   return 2;
 }
+
+// While not initialised, why not: at most once per this many seconds of data
+// (deterministic, as the nodelet's throttled log is in wall time).
+constexpr double kWaitingMessagePeriod = 2.0;  // [s]
 
 // One input for the estimator thread, in bag order.
 struct Input {
@@ -110,6 +131,10 @@ int main(int argc, char** argv) {
   std::map<std::string, std::string> args;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    }
     if (a == "--features" || a == "--realtime") {
       args[a.substr(2)] = "1";
     } else if (a.rfind("--", 0) == 0 && i + 1 < argc) {
@@ -194,8 +219,15 @@ int main(int argc, char** argv) {
     } else {
       InitializerOptions io = InitializerOptions::load(config);
       io.td_initial = td0;
-      if (!args.count("realtime")) io.sfm.max_ba_seconds = 1e6;  // deterministic, as the estimator
+      if (args.count("realtime")) io.setLiveTimeLimits();
       pipeline.setInitializer(visualInertialInitializer(io));
+    }
+    if (args.count("init-error")) {
+      InitialStateError e;
+      char tail = 0;
+      if (std::sscanf(args["init-error"].c_str(), "%lf,%lf,%lf%c", &e.scale, &e.gravity_deg, &e.td, &tail) != 3)
+        return usage("--init-error takes scale,gravity_deg,td_s (e.g. 0.05,1,0.04)");
+      pipeline.setInitializer(perturbedInitializer(pipeline.initializer(), e));
     }
 
     const std::string feature_topic = "/feature_tracker/feature";
@@ -223,8 +255,13 @@ int main(int argc, char** argv) {
     std::vector<AteResult> play_ate;
     std::vector<double> solve;
     double final_td = NAN;
+    RunSummary summary;
+    size_t resets_seen = 0;
     auto write = [&](const std::vector<EstimatorOutput>& outs) {
+      const auto& reasons = pipeline.stats().reset_reasons;
+      for (; resets_seen < reasons.size(); ++resets_seen) summary.addReset(reasons[resets_seen]);
       for (const EstimatorOutput& o : outs) {
+        summary.addOutput(o);
         writer.write(o, RunHealth{pipeline.estimator().imu().size(), pipeline.framesQueued()});
         play.push_back(o);
         solve.push_back(o.solve_ms);
@@ -297,6 +334,7 @@ int main(int argc, char** argv) {
     size_t done = 0, bad_images = 0, bad_features = 0, bad_imu = 0;
     double first_t = NAN, last_t = NAN, data_s = 0.0;  // data_s: over all plays
     size_t said = 0;  // pipeline messages printed so far
+    double next_waiting_message = -1e300;  // data time of the next "waiting" line
     auto tell = [&]() {
       for (; said < pipeline.stats().messages.size(); ++said)
         std::fprintf(stderr, "\ntd_vio_run: %s\n", pipeline.stats().messages[said].c_str());
@@ -309,6 +347,8 @@ int main(int argc, char** argv) {
           continue;
         case Input::kEndOfPlay:
           write(pipeline.poll());
+          summary.endPlay();
+          next_waiting_message = -1e300;
           if (!std::isnan(first_t)) data_s += last_t - first_t;
           first_t = NAN;
           if (!gt.empty()) play_ate.push_back(absoluteTrajectoryError(play, gt));
@@ -332,7 +372,14 @@ int main(int argc, char** argv) {
       ++done;
       last_t = in.stamp;
       if (std::isnan(first_t)) first_t = last_t;
+      summary.addImage(in.stamp);
       write(pipeline.poll());
+      if (!pipeline.estimator().initialized() && !pipeline.initializerReason().empty() &&
+          in.stamp >= next_waiting_message) {
+        std::fprintf(stderr, "\ntd_vio_run: waiting for initialisation (%.1f s after the first image): %s\n",
+                     in.stamp - first_t, pipeline.initializerReason().c_str());
+        next_waiting_message = in.stamp + kWaitingMessagePeriod;
+      }
       if (done % 20 == 0 || done == n_frames * loops) {
         const int width = 40, filled = static_cast<int>(width * done / (n_frames * loops));
         std::fprintf(stderr, "\r[%s%s] %3zu%%  frame %zu/%zu", std::string(filled, '#').c_str(),
@@ -347,22 +394,18 @@ int main(int argc, char** argv) {
     std::sort(solve.begin(), solve.end());
     const auto& st = pipeline.stats();
     std::printf("td_vio_run: %zu frames in, %d estimated, %d resets", done, st.frames_estimated, st.resets);
-    // Each reason once, in order of first appearance, with its count.
-    std::vector<std::pair<std::string, int>> reasons;
-    for (const auto& why : st.reset_reasons) {
-      auto it = std::find_if(reasons.begin(), reasons.end(), [&](const auto& r) { return r.first == why; });
-      if (it == reasons.end())
-        reasons.emplace_back(why, 1);
-      else
-        ++it->second;
-    }
-    for (const auto& [why, n] : reasons) {
+    for (const auto& [why, n] : summary.resetReasons()) {
       if (n == 1)
         std::printf(" [%s]", why.c_str());
       else
         std::printf(" [%dx %s]", n, why.c_str());
     }
-    std::printf("\n  data %.1f s processed in %.1f s (%.1fx real time); solve p50 %.1f ms, p95 %.1f ms\n",
+    if (std::isnan(summary.timeToFirstEstimate()))
+      std::printf("\n  no estimate: %s", pipeline.initializerReason().empty() ? "no frame reached the estimator"
+                                                                             : pipeline.initializerReason().c_str());
+    else
+      std::printf("\n  first estimate %.2f s after the first image; coverage %.3f (%.1f of %.1f s)",
+                  summary.timeToFirstEstimate(), summary.coverage(), summary.estimatedSpan(), summary.imageSpan());    std::printf("\n  data %.1f s processed in %.1f s (%.1fx real time); solve p50 %.1f ms, p95 %.1f ms\n",
                 data_s, wall, data_s / wall, solve.empty() ? NAN : solve[solve.size() / 2],
                 solve.empty() ? NAN : solve[std::min(solve.size() - 1, solve.size() * 95 / 100)]);
     if (!std::isnan(final_td)) std::printf("  final td %.1f ms\n", 1e3 * final_td);
@@ -378,7 +421,23 @@ int main(int argc, char** argv) {
         std::printf("\n");
       }
     }
-    std::printf("  outputs in %s: vins_result_no_loop.csv trajectory.tum td_bias.csv timing.csv\n", out.c_str());
+    summary.set("data_s", data_s);
+    summary.set("wall_s", wall);
+    summary.set("realtime_factor", wall > 0.0 ? data_s / wall : NAN);
+    summary.set("solve_p50_ms", solve.empty() ? NAN : solve[solve.size() / 2]);
+    summary.set("solve_p95_ms", solve.empty() ? NAN : solve[std::min(solve.size() - 1, solve.size() * 95 / 100)]);
+    summary.set("final_td_s", final_td);
+    if (!gt.empty() && !play_ate.empty()) {
+      summary.set("ate_m", play_ate.back().rmse);
+      summary.set("ate_poses", play_ate.back().matched);
+    }
+    if (std::isnan(summary.timeToFirstEstimate())) summary.set("waiting_reason", pipeline.initializerReason());
+    {
+      std::ofstream js(out + "/summary.json");
+      js << summary.json();
+      if (!js) throw std::runtime_error(out + "/summary.json: cannot write");
+    }
+    std::printf("  outputs in %s: vins_result_no_loop.csv trajectory.tum td_bias.csv timing.csv summary.json\n", out.c_str());
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "td_vio_run: error: %s\n", e.what());

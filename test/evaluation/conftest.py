@@ -8,7 +8,7 @@ from eval_helpers import REPO, RUNNER, SIM_CASE, SIM_SECONDS
 
 def require_runner():
     if not RUNNER.exists():
-        pytest.skip(f"td_vio_run not built ({RUNNER})")
+        pytest.fail(f"td_vio_run not built ({RUNNER}): run scripts/setup.sh first")
 
 
 @pytest.fixture(scope="session")

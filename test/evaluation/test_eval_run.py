@@ -69,7 +69,7 @@ def test_short_case_list():
 
 def test_benchmark_end_to_end(sim_run, tmp_path):
     if not (SHARED / "euroc_imu_april" / "april_c+60.bag").exists():
-        pytest.skip("shared EuRoC April bags not found")
+        pytest.fail("shared EuRoC April bags not found (../shared/data beside the repository)")
     base = tmp_path / "vins_mono"
     (base / SIM_CASE).mkdir(parents=True)
     shutil.copy(sim_run["out"] / "vins_result_no_loop.csv", base / SIM_CASE / "vins_result_no_loop.csv")

@@ -102,8 +102,7 @@ TEST(Initializer, StatesAtImuTimesReprojectWithTheOffset) {
 }
 
 // V1_01 stands still for ~3 s of this clip, then takes off: the initialiser
-// refuses (no parallax, no excitation, no observable offset) and initialises
-// once the MAV flies.
+// refuses (no parallax) and initialises once the MAV flies.
 TEST(Initializer, WaitsThroughTheStationaryStartOfV1_01) {
   const InitRecording rec = loadSimulatorRun(init_test::simDir("init_v1_01_takeoff"));
   const InitializerOptions opt = InitializerOptions::load(rec.config);
@@ -125,11 +124,8 @@ TEST(Initializer, WaitsThroughTheStationaryStartOfV1_01) {
     }
     ++refusals;
     const double speed = groundTruthAt(rec.gt, f.stamp).v_w_b.norm();
-    // While standing still the refusal names a missing excitation.
-    if (speed < 0.01)
-      EXPECT_TRUE(why.find("parallax") != std::string::npos || why.find("excitation") != std::string::npos ||
-                  why.find("not observable") != std::string::npos)
-          << why;
+    // While standing still the refusal names the missing parallax.
+    if (speed < 0.01) EXPECT_NE(why.find("parallax"), std::string::npos) << why;
   }
   ASSERT_TRUE(done) << why;
   EXPECT_GT(refusals, 5);
@@ -173,7 +169,7 @@ TEST(Initializer, RollingShutterFlightWithRowCorrection) {
   EXPECT_FALSE(plain_ok) << "the row correction is not needed on this flight: the test no longer shows it";
 }
 
-TEST(Initializer, RefusesWithTooFewFeaturesAndResets) {
+TEST(Initializer, RefusesWithTooFewCorrespondencesAndResets) {
   const InitRecording& rec = flight();
   InitializerOptions opt = InitializerOptions::load(rec.config);
   Initializer init(opt);
@@ -188,7 +184,8 @@ TEST(Initializer, RefusesWithTooFewFeaturesAndResets) {
   InitialState st;
   std::string why;
   EXPECT_FALSE(init.tryInitialize(&st, &why));
-  EXPECT_NE(why.find("too few features"), std::string::npos) << why;
+  // 10 features per frame: no frame pair has VINS-Mono's 20 correspondences.
+  EXPECT_NE(why.find("SfM: no frame pair"), std::string::npos) << why;
   init.reset();
   EXPECT_EQ(init.windowSize(), 0u);
   EXPECT_TRUE(init.imu().empty());

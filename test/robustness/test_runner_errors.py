@@ -83,3 +83,18 @@ def test_wrong_message_type_on_the_imu_topic(tmp_path):
     r = run(EUROC, bag, tmp_path)
     assert r.returncode == 1
     assert "'/imu0' holds sensor_msgs/Image, expected sensor_msgs/Imu" in r.stderr, r.stderr
+
+
+def test_help_prints_usage_and_exits_0():
+    assert os.path.exists(RUN), "build td_vio first (scripts/setup.sh): " + RUN
+    r = subprocess.run([RUN, "--help"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("usage: td_vio_run --config"), r.stdout
+    for option in ("--bag", "--out", "--gt", "--init", "--td-mode", "--loop", "summary.json"):
+        assert option in r.stdout, option
+
+
+def test_unknown_argument_is_named(tmp_path):
+    r = subprocess.run([RUN, "--config", EUROC, "stray"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2
+    assert "unexpected argument 'stray'" in r.stderr and "usage:" in r.stderr, r.stderr

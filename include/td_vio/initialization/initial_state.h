@@ -16,6 +16,9 @@ struct InitialState {
   // Time offset, VINS-Mono convention: image clock + td = IMU clock [s]. The
   // image stamped t_k was taken at IMU time t_k + td.
   double td = 0.0;
+  // Its standard deviation: the prior the estimator puts on the first frame's
+  // td_k (a search that could not see the offset hands over a wide one).
+  double td_sigma = 0.05;
   // Image stamps of the window frames, oldest first (image clock).
   std::vector<double> stamps;
   // Body (IMU) state at IMU time stamps[k] (the paper's t_k: the recorded

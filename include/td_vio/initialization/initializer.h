@@ -3,9 +3,12 @@
 // IMU, runs vision-only SfM, a coarse camera-IMU time-offset search on the
 // rotations, the gyroscope bias, the uncertainty-aware visual-inertial
 // alignment and a short visual-inertial bundle adjustment of the window;
-// hands an InitialState to the estimator. Refuses (with the reason)
-// when parallax, features or IMU excitation are too low, and retries on later
-// frames. ROS-free.
+// hands an InitialState with its time-offset uncertainty to the estimator.
+// It refuses (with the reason, retrying on later frames) only what the
+// estimator could not start from: no SfM, a non-positive scale, |g| far from
+// g_norm, a window that does not fit the images. An uncertain offset or
+// scale is handed over, not waited out: the sliding window converges from
+// it. ROS-free.
 
 #include "td_vio/frontend/feature_tracker.h"
 #include "td_vio/imu/imu_buffer.h"
@@ -35,8 +38,9 @@ struct InitializerOptions {
   // Frames closer than this to the one before are dropped the same way: the
   // window spans at least (K - 1) * min_frame_interval, for the scale.
   double min_frame_interval = 0.2;     // [s]
-  int min_features = 20;               // per frame
-  double min_acc_excitation = 0.2;     // [m/s^2] std of the per-interval mean specific force
+  // An attempt at most this often in data time (after a refusal): bounds the
+  // cost while waiting, deterministically. VINS-Mono retries every 0.1 s.
+  double min_attempt_interval = 0.2;   // [s]
   SfmOptions sfm;                      // min_parallax_px (30 px), min_correspondences, ...
   bool enable_td_search = true;
   TimeOffsetOptions td_search;         // range +-0.2 s, coarse step, refinement
@@ -44,16 +48,23 @@ struct InitializerOptions {
   // doubles for the next attempts, up to this (offsets larger than the
   // model expects are found, not clipped).
   double td_search_max_range = 0.8;    // [s]
-  double td_initial = 0.0;             // [s] used when the search is off
+  double td_initial = 0.0;             // [s] used when the search is off or inconclusive
+  // Standard deviation of the offset handed to the estimator as td_k's prior:
+  // the search's own sigma (at least td_sigma_min) when it found a distinct
+  // minimum; td_sigma_weak when its minimum is weak (contrast at least
+  // td_weak_contrast, below td_search.min_contrast); td_sigma_unobserved
+  // around td_initial when the curve is flat or the search is off.
+  double td_sigma_min = 0.002;         // [s]
+  double td_weak_contrast = 1.2;
+  double td_sigma_weak = 0.02;         // [s]
+  double td_sigma_unobserved = 0.05;   // [s]
   bool enable_covariance_weighting = true;
   bool model_visual_noise = true;      // see AlignmentOptions::model_visual_noise
   bool estimate_acc_bias = false;      // see AlignmentOptions::estimate_acc_bias
-  // Refused (and retried on later frames) when the alignment's relative scale
-  // standard deviation exceeds this: too little acceleration for the scale.
-  // 3 % with the refinement, which brings the scale much closer than the
-  // linear alignment's sigma (on the 40-start table: largest scale error
-  // 2.1 % at this gate; without the refinement 2 % gave up to 4.8 %).
-  double max_scale_sigma = 0.03;
+  // Refused when the refined window's reprojection RMS (on the virtual
+  // focal) is above this: the window does not fit the images (SfM's own
+  // bound is max_final_rms_px).
+  double max_refined_rms_px = 5.0;
   // After the alignment: a short visual-inertial bundle adjustment of the
   // window (poses, velocities, biases, landmarks; gravity and td held).
   bool enable_refinement = true;
@@ -73,6 +84,14 @@ struct InitializerOptions {
   // Extrinsics (extrinsicRotation, extrinsicTranslation), IMU noise, g_norm,
   // td and the rolling shutter from a VINS-Mono YAML; the rest keeps its defaults.
   static InitializerOptions load(const std::string& yaml_path);
+  // Wall-clock bounds for a live system (the nodelet, td_vio_run --realtime):
+  // SfM bundle adjustment 30 ms per pass, refinement 50 ms. Offline runs and
+  // tests keep iteration limits only, so that their results do not depend
+  // on the machine's load.
+  void setLiveTimeLimits() {
+    sfm.max_ba_seconds = 0.03;
+    refinement.max_seconds = 0.05;
+  }
 };
 
 // What one attempt found, for logs and benchmarks.
@@ -81,7 +100,9 @@ struct InitializerDiagnostics {
   TimeOffsetResult td;
   AlignmentResult alignment;
   RefinementResult refinement;
-  double acc_excitation = 0.0;
+  double acc_excitation = 0.0;  // std of the per-interval mean specific force [m/s^2]
+  double td_used = 0.0, td_sigma_used = 0.0;  // the offset handed over and its prior sigma [s]
+  bool attempted = false;       // false: no new attempt yet (min_attempt_interval), reason of the last one
   double ms_sfm = 0.0, ms_td = 0.0, ms_align = 0.0, ms_refine = 0.0, ms_total = 0.0;
   std::string stage;  // where the attempt stopped ("done" on success)
 };
@@ -114,6 +135,8 @@ class Initializer {
   InitializerOptions opt_;
   std::deque<TrackedFrame> window_;
   ImuBuffer imu_;
+  double last_attempt_stamp_ = -1e300;  // newest frame of the last attempt
+  std::string last_why_not_;
 };
 
 }  // namespace td_vio

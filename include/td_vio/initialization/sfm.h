@@ -26,13 +26,13 @@ struct SfmOptions {
   double focal = 460.0;             // virtual focal [px] the pixel thresholds refer to (VINS-Mono)
   double min_parallax_px = 30.0;    // mean parallax of the initial pair
   int min_correspondences = 20;     // of the initial pair
-  int min_inliers = 15;             // essential-matrix inliers of the initial pair
+  int min_inliers = 13;             // essential-matrix inliers of the initial pair (VINS-Mono: more than 12)
   double ransac_threshold_px = 1.0; // 5-point RANSAC threshold
   int min_pnp_points = 10;          // triangulated points a frame must see to be registered
   double max_reprojection_px = 4.0; // points beyond this after BA are dropped
   double max_final_rms_px = 2.0;    // BA result rejected beyond this
   int max_ba_iterations = 10;       // of the second bundle-adjustment pass (half in the first)
-  double max_ba_seconds = 0.03;     // per pass
+  double max_ba_seconds = 1e6;      // per pass; wall clock, only set live (InitializerOptions::setLiveTimeLimits)
 };
 
 struct SfmResult {

@@ -24,7 +24,9 @@ namespace td_vio {
 
 struct RefinementOptions {
   int max_iterations = 10;
-  double max_seconds = 0.05;         // a bound for a loaded machine; converges in ~5 iterations
+  // Wall-clock bound: none by default (deterministic offline runs and tests);
+  // the live initialiser sets a bound (InitializerOptions::setLiveTimeLimits).
+  double max_seconds = 1e6;
   double initial_trust_region = 1e12;  // Levenberg-Marquardt start (Ceres' default 1e4)
   double focal = 460.0;       // virtual focal [px] of the pixel values below
   double pixel_sigma = 1.5;   // [px] reprojection standard deviation (VINS-Mono)

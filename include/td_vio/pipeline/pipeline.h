@@ -29,6 +29,19 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
                                      const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c,
                                      double g_norm);
 
+// A start that is off as an uncertain initialisation would be: the metric
+// scale, the attitude (a tilt of the whole window against gravity) and the
+// time offset, handed over with a td prior of td_sigma. For showing that the
+// estimator converges from such a start (td_vio_run --init-error).
+struct InitialStateError {
+  double scale = 0.0;        // relative: positions and velocities x (1 + scale) about frame 0
+  double gravity_deg = 0.0;  // tilt about the world x axis
+  double td = 0.0;           // [s] added to the offset
+  double td_sigma = 0.05;    // [s] the prior handed over with it
+};
+void perturbInitialState(const InitialStateError& e, InitialState* state);
+InitializerFn perturbedInitializer(InitializerFn init, const InitialStateError& e);
+
 // Root-mean-square position error after SE(3) (Umeyama, no scale) alignment
 // of the poses at the corrected times with ground truth at those times.
 struct AteResult {
@@ -57,11 +70,14 @@ class Pipeline {
   explicit Pipeline(const std::string& config_path);
 
   void setInitializer(InitializerFn init) { init_ = std::move(init); }
+  const InitializerFn& initializer() const { return init_; }
   // Replaces the estimator's options (before any data).
   void setEstimatorOptions(const EstimatorOptions& o) { estimator_ = std::make_unique<Estimator>(o); }
   Estimator& estimator() { return *estimator_; }
   const FeatureTracker& tracker() const { return *tracker_; }
   const PipelineStats& stats() const { return stats_; }
+  // While not initialised: why the initialiser has not started yet.
+  const std::string& initializerReason() const { return last_init_why_; }
   // Frames waiting for IMU or for the initialiser to take them.
   size_t framesQueued() const { return queue_.size(); }
 
