@@ -1,4 +1,5 @@
-"""Pinhole + radial-tangential camera (EuRoC cam0) and its per-pixel ray table.
+"""Pinhole + radial-tangential camera (EuRoC cam0, or one given in the scenario)
+and its per-pixel ray table.
 
 Pixel coordinates follow OpenCV: integer (u, v) is the centre of a pixel.
 """
@@ -19,8 +20,10 @@ def read_asl_yaml(path):
 
 
 class Camera:
-    def __init__(self, width, height, intrinsics, distortion, T_b_c, rate_hz=20.0):
+    def __init__(self, width, height, intrinsics, distortion, T_b_c, rate_hz=20.0,
+                 description="EuRoC cam0"):
         self.width, self.height = int(width), int(height)
+        self.description = description
         self.fx, self.fy, self.cx, self.cy = [float(x) for x in intrinsics]
         self.k1, self.k2, self.p1, self.p2 = [float(x) for x in distortion]
         self.T_b_c = np.asarray(T_b_c, dtype=float).reshape(4, 4)
@@ -88,7 +91,8 @@ class Camera:
         return Camera(round(self.width * factor), round(self.height * factor),
                       [self.fx * factor, self.fy * factor,
                        (self.cx + 0.5) * factor - 0.5, (self.cy + 0.5) * factor - 0.5],
-                      [self.k1, self.k2, self.p1, self.p2], self.T_b_c, self.rate_hz)
+                      [self.k1, self.k2, self.p1, self.p2], self.T_b_c, self.rate_hz,
+                      self.description)
 
 
 @functools.lru_cache(maxsize=4)
@@ -108,3 +112,18 @@ def load_euroc_cam0(path=None):
     return Camera(d["resolution"][0], d["resolution"][1], d["intrinsics"],
                   d["distortion_coefficients"], np.array(d["T_BS"]["data"]).reshape(4, 4),
                   d.get("rate_hz", 20))
+
+
+def from_scenario(cs):
+    """The camera of a scenario's camera section: EuRoC cam0 or a pinhole
+    (optionally radial-tangential) with the given T_b_c; camera.scale applied."""
+    if cs.get("model", "euroc_cam0") == "pinhole":
+        cam = Camera(cs["width"], cs["height"], [cs["fx"], cs["fy"], cs["cx"], cs["cy"]],
+                     cs["distortion"], np.array(cs["T_b_c"]).reshape(4, 4), cs["rate_hz"],
+                     description="scenario pinhole")
+    else:
+        cam = load_euroc_cam0()
+        cam.rate_hz = cs["rate_hz"]
+    if cs["scale"] < 1.0:
+        cam = cam.scaled(cs["scale"])
+    return cam

@@ -39,3 +39,22 @@ def imu0_yaml():
 
 def textures_dir():
     return shared_data_dir() / "textures"
+
+
+def euroc_gt_csv(sequence):
+    """EuRoC-layout ground truth csv (with velocity and biases) of a sequence, or
+    None when only the TUM file exists."""
+    path = euroc_gt_file(sequence).with_suffix(".csv")
+    return path if path.is_file() else None
+
+
+def euroc_imu_dir(sequence):
+    """Folder with the recorded imu0.csv and cam0_timestamps.txt of a flight."""
+    base = shared_data_dir() / "euroc_imu"
+    name = euroc_gt_file(sequence).stem
+    path = base / name
+    if not (path / "imu0.csv").is_file():
+        names = sorted(p.name for p in base.iterdir() if (p / "imu0.csv").is_file())
+        raise FileNotFoundError("no recorded IMU for EuRoC sequence '%s'; available: %s"
+                                % (name, ", ".join(names)))
+    return path

@@ -1,4 +1,5 @@
-"""A closed, textured room sized to the trajectory, with boxes and pillars.
+"""A closed, textured room sized to the trajectory, with boxes and pillars,
+optionally a plain one (painted walls and ceiling) with posters on the walls.
 
 Every surface is an axis-aligned rectangle (a face of the room or of a box),
 textured by repeating one tile of the texture atlas. The atlas holds each tile
@@ -14,6 +15,8 @@ from .paths import textures_dir
 TILE = 512          # texels per tile side at mip level 0
 PAD = 2             # wrapped border around every tile, in texels
 MIN_LEVEL_SIZE = 4
+PAINT_CONTRAST = 0.012  # relative std of a painted wall's reflectance
+POSTER_DEPTH = 0.01     # m: a poster is a thin box against a wall
 
 TEXTURE_FILES = ["brick.png", "grass.png", "gravel.png", "horse.png", "coffee.png",
                  "chelsea.png", "camera.png", "astronaut.png", "rocket.jpg",
@@ -170,6 +173,13 @@ def build_scene(rng, positions, cfg, textures=None):
     n_photo = len(tiles)
     n_weak = 2
     tiles += [weak_texture(rng, mean=m) for m in (0.7, 0.5)][:n_weak]
+    plain = cfg.get("room_texture", "mixed") == "plain"
+    n_paint = 0
+    if plain:
+        # painted walls: far fainter than the weakly textured faces; under
+        # sensor noise a tracker finds nothing on them that it can follow
+        tiles += [weak_texture(rng, contrast=PAINT_CONTRAST, mean=m) for m in (0.72, 0.6)]
+        n_paint = 2
     atlas = TextureAtlas(tiles)
 
     weak_frac = float(cfg.get("weak_texture_fraction", 0.15))
@@ -183,7 +193,10 @@ def build_scene(rng, positions, cfg, textures=None):
     props = []
     for axis in range(3):
         for side in range(2):
-            props.append(_face(axis, pick_tile(), tile_m * rng.uniform(0.8, 1.4), rng,
+            # plain room: walls and ceiling painted; the floor keeps its chance of a photo
+            painted = plain and not (axis == 2 and side == 0)
+            tile = n_photo + n_weak + int(rng.integers(n_paint)) if painted else pick_tile()
+            props.append(_face(axis, tile, tile_m * rng.uniform(0.8, 1.4), rng,
                                _SHADE[(axis, 1 - side)]))
     boxes = []
     clearance = float(cfg.get("clearance", 0.8))
@@ -221,7 +234,52 @@ def build_scene(rng, positions, cfg, textures=None):
         direction /= np.linalg.norm(direction)
         wavelength = rng.uniform(3.0, 8.0)
         light.append((direction * 2 * np.pi / wavelength, rng.uniform(0, 2 * np.pi), amp / 2))
+    n_posters = int(cfg.get("posters", 0))
+    if n_posters > 0:
+        boxes += _hang_posters(rng, lo, hi, n_posters, n_photo, props, free)
     return Scene(lo, hi, boxes, props, atlas, light)
+
+
+def _hang_posters(rng, lo, hi, n_posters, n_photo, props, free):
+    """Photographs of 0.4-1.0 m hung on the walls at 0.9-2.2 m (centre), not
+    overlapping each other; each is a thin box whose face shows one tile of a
+    photo, aligned with its corner. Appends face properties to `props` and
+    returns the new boxes."""
+    posters = []
+    wall_len = np.array([hi[1] - lo[1], hi[1] - lo[1], hi[0] - lo[0], hi[0] - lo[0]])
+    for _ in range(n_posters):
+        for _ in range(100):
+            wall = int(rng.choice(4, p=wall_len / wall_len.sum()))
+            axis, side = wall // 2, wall % 2            # wall x-min, x-max, y-min, y-max
+            along = 1 - axis
+            w, h = rng.uniform(0.4, 1.0, 2)
+            z_low = max(lo[2] + 0.9, lo[2] + h / 2 + 0.3)
+            zc = rng.uniform(z_low, max(z_low, min(lo[2] + 2.2, hi[2] - h / 2 - 0.2)))
+            ac = rng.uniform(lo[along] + w / 2 + 0.2, hi[along] - w / 2 - 0.2)
+            blo, bhi = np.zeros(3), np.zeros(3)
+            blo[along], bhi[along] = ac - w / 2, ac + w / 2
+            blo[2], bhi[2] = zc - h / 2, zc + h / 2
+            if side == 0:
+                blo[axis], bhi[axis] = lo[axis], lo[axis] + POSTER_DEPTH
+            else:
+                blo[axis], bhi[axis] = hi[axis] - POSTER_DEPTH, hi[axis]
+            overlaps = any(np.all(blo < qhi + 0.1) and np.all(qlo < bhi + 0.1) for qlo, qhi in posters)
+            if not overlaps and free(blo, bhi):
+                break
+        else:
+            continue
+        posters.append((blo, bhi))
+        tile = int(rng.integers(n_photo))
+        size = max(w, h)
+        for f_axis in range(3):
+            for f_side in range(2):
+                face = _face(f_axis, tile, size, rng, _SHADE[(f_axis, f_side)])
+                # the photo starts at the poster's corner instead of a random offset
+                ua, va = (1, 2) if f_axis == 0 else ((0, 2) if f_axis == 1 else (0, 1))
+                face["ou"] = (-face["su"] * blo[ua]) % 1.0
+                face["ov"] = (-face["sv"] * (bhi[va] if face["sv"] < 0 else blo[va])) % 1.0
+                props.append(face)
+    return posters
 
 
 def simple_scene(room_lo, room_hi, tiles, tile_m=1.0, boxes=(), face_tiles=None):

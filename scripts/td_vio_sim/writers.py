@@ -34,14 +34,19 @@ class BagWriter:
         self.imu_next = 0
         self.image_seq = 0
 
-    def set_imu(self, imu_ns, gyro, acc):
+    def set_imu(self, imu_ns, gyro, acc, receive_ns=None, index=None):
+        """Readings k with stamps imu_ns[k]; message j of the bag is reading
+        index[j], received (bag time) at receive_ns[j] (default: every reading
+        once, received at its stamp; see imu.bag_order for driver faults)."""
         self.imu_ns, self.imu_gyro, self.imu_acc = imu_ns, gyro, acc
+        self.imu_receive_ns = imu_ns if receive_ns is None else receive_ns
+        self.imu_index = np.arange(len(imu_ns)) if index is None else index
         self.imu_next = 0
 
     def _write_imu_until(self, ns):
-        n = len(self.imu_ns)
-        while self.imu_next < n and self.imu_ns[self.imu_next] <= ns:
-            k = self.imu_next
+        n = len(self.imu_index)
+        while self.imu_next < n and self.imu_receive_ns[self.imu_next] <= ns:
+            k = int(self.imu_index[self.imu_next])
             msg = self._Imu()
             msg.header.seq = k
             msg.header.stamp = ros_time(self.imu_ns[k])
@@ -50,7 +55,7 @@ class BagWriter:
             g, a = self.imu_gyro[k], self.imu_acc[k]
             msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, g)
             msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = map(float, a)
-            self.bag.write(IMU_TOPIC, msg, msg.header.stamp)
+            self.bag.write(IMU_TOPIC, msg, ros_time(self.imu_receive_ns[self.imu_next]))
             self.imu_next += 1
 
     def write_image(self, stamp_ns, image):
@@ -76,7 +81,8 @@ class BagWriter:
 class AslWriter:
     """EuRoC ASL layout: mav0/{cam0,imu0,state_groundtruth_estimate0}/..."""
 
-    def __init__(self, root, camera):
+    def __init__(self, root, camera, imu_sensor_yaml=None):
+        """imu_sensor_yaml: text of imu0/sensor.yaml (default: EuRoC's ADIS16448)."""
         self.root = os.path.join(str(root), "mav0")
         self.cam_dir = os.path.join(self.root, "cam0")
         os.makedirs(os.path.join(self.cam_dir, "data"), exist_ok=True)
@@ -85,7 +91,11 @@ class AslWriter:
         with open(os.path.join(self.root, "body.yaml"), "w") as f:
             f.write("%YAML:1.0\ncomment: td_vio simulated MAV (EuRoC-like)\n")
         write_cam_sensor_yaml(os.path.join(self.cam_dir, "sensor.yaml"), camera)
-        shutil.copyfile(imu0_yaml(), os.path.join(self.root, "imu0", "sensor.yaml"))
+        if imu_sensor_yaml is None:
+            shutil.copyfile(imu0_yaml(), os.path.join(self.root, "imu0", "sensor.yaml"))
+        else:
+            with open(os.path.join(self.root, "imu0", "sensor.yaml"), "w") as f:
+                f.write(imu_sensor_yaml)
         self.cam_csv = open(os.path.join(self.cam_dir, "data.csv"), "w")
         self.cam_csv.write("#timestamp [ns],filename\n")
 
@@ -121,9 +131,10 @@ class AslWriter:
 def write_cam_sensor_yaml(path, camera):
     T = camera.T_b_c.ravel()
     with open(path, "w") as f:
-        f.write("%%YAML:1.0\n# td_vio simulated camera (EuRoC cam0 optics)\n"
+        f.write("%%YAML:1.0\n# td_vio simulated camera (%s optics)\n"
                 "sensor_type: camera\ncomment: td_vio simulator cam0\n\n"
-                "T_BS:\n  cols: 4\n  rows: 4\n  data: [%s]\n\n" % ", ".join(repr(float(x)) for x in T))
+                "T_BS:\n  cols: 4\n  rows: 4\n  data: [%s]\n\n"
+                % (camera.description, ", ".join(repr(float(x)) for x in T)))
         f.write("rate_hz: %g\nresolution: [%d, %d]\ncamera_model: pinhole\n"
                 "intrinsics: [%r, %r, %r, %r] #fu, fv, cu, cv\n"
                 "distortion_model: radial-tangential\ndistortion_coefficients: [%r, %r, %r, %r]\n"
@@ -165,7 +176,37 @@ def _cv_matrix(name, M):
     return "%s: !!opencv-matrix\n   rows: %d\n   cols: %d\n   dt: d\n   data: [%s]\n" % (name, rows, cols, data)
 
 
-def write_vins_yaml(path, camera, rolling_shutter, readout_time, output_path="~/output/"):
+# VINS-Mono's EuRoC values (its euroc_config.yaml), as text, so that the
+# YAML of every EuRoC-noise scenario reads exactly like VINS-Mono's
+EUROC_VINS_NOISE = dict(acc_n=0.08, gyr_n=0.004, acc_w=0.00004, gyr_w=2.0e-6)
+_EUROC_VINS_NOISE_TEXT = "acc_n: 0.08\ngyr_n: 0.004\nacc_w: 0.00004\ngyr_w: 2.0e-6\n"
+VINS_DEFAULTS = dict(max_cnt=150, min_dist=30, freq=10, F_threshold=1.0, estimate_td=1, td=0.0,
+                     **EUROC_VINS_NOISE)
+
+
+def imu_sensor_yaml_text(noise, imu_cfg, dt=None):
+    """ASL imu0/sensor.yaml for a custom noise model: VINS-Mono's per-reading
+    std n and bias-derivative std w as the ASL's continuous densities
+    (noise density n sqrt(dt), random walk w sqrt(dt))."""
+    dt = dt or 1.0 / imu_cfg["rate_hz"]
+    sq = np.sqrt(dt)
+    return ("%%YAML:1.0\n# td_vio simulated IMU (custom noise model)\nsensor_type: imu\n"
+            "comment: td_vio simulator imu0\n\n"
+            "T_BS:\n  cols: 4\n  rows: 4\n  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,\n"
+            "         0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]\n"
+            "rate_hz: %g\n\n"
+            "gyroscope_noise_density: %.9g\ngyroscope_random_walk: %.9g\n"
+            "accelerometer_noise_density: %.9g\naccelerometer_random_walk: %.9g\n"
+            % (imu_cfg["rate_hz"], noise["gyr_n"] * sq, noise["gyr_w"] * sq,
+               noise["acc_n"] * sq, noise["acc_w"] * sq))
+
+
+def write_vins_yaml(path, camera, rolling_shutter, readout_time, output_path="~/output/",
+                    settings=None):
+    """settings: vins keys (max_cnt, min_dist, freq, F_threshold, estimate_td,
+    td, acc_n, gyr_n, acc_w, gyr_w); missing ones take VINS_DEFAULTS."""
+    v = dict(VINS_DEFAULTS)
+    v.update({k: x for k, x in (settings or {}).items() if x is not None})
     R_b_c, p_b_c = camera.T_b_c[:3, :3], camera.T_b_c[:3, 3:4]
     text = "%YAML:1.0\n\n"
     text += "# td_vio simulator: VINS-Mono configuration for this camera\n"
@@ -177,18 +218,24 @@ def write_vins_yaml(path, camera, rolling_shutter, readout_time, output_path="~/
              % (camera.k1, camera.k2, camera.p1, camera.p2))
     text += ("projection_parameters:\n   fx: %.12g\n   fy: %.12g\n   cx: %.12g\n   cy: %.12g\n\n"
              % (camera.fx, camera.fy, camera.cx, camera.cy))
-    text += "# camera to IMU: R_b_c, p_b_c (EuRoC cam0 T_BS)\nestimate_extrinsic: 0\n"
+    source = "EuRoC cam0 T_BS" if camera.description == "EuRoC cam0" else "scenario camera.T_b_c"
+    text += "# camera to IMU: R_b_c, p_b_c (%s)\nestimate_extrinsic: 0\n" % source
     text += _cv_matrix("extrinsicRotation", R_b_c)
     text += _cv_matrix("extrinsicTranslation", p_b_c)
-    text += ("\nmax_cnt: 150\nmin_dist: 30\nfreq: 10\nF_threshold: 1.0\nshow_track: 1\n"
+    noise = {k: float(v[k]) for k in EUROC_VINS_NOISE}
+    noise_text = (_EUROC_VINS_NOISE_TEXT if noise == EUROC_VINS_NOISE else
+                  "".join("%s: %.9g\n" % (k, noise[k]) for k in ("acc_n", "gyr_n", "acc_w", "gyr_w")))
+    text += ("\nmax_cnt: %d\nmin_dist: %d\nfreq: %d\nF_threshold: %r\nshow_track: 1\n"
              "equalize: 1\nfisheye: 0\n\n"
              "max_solver_time: 0.04\nmax_num_iterations: 8\nkeyframe_parallax: 10.0\n\n"
-             "acc_n: 0.08\ngyr_n: 0.004\nacc_w: 0.00004\ngyr_w: 2.0e-6\ng_norm: 9.81\n\n"
+             "%sg_norm: 9.81\n\n"
              "loop_closure: 0\nload_previous_pose_graph: 0\nfast_relocalization: 0\n"
              'pose_graph_save_path: "%spose_graph/"\nsave_image: 0\n\n'
-             "estimate_td: 1\ntd: 0.0\n\n"
+             "estimate_td: %d\ntd: %r\n\n"
              "rolling_shutter: %d\nrolling_shutter_tr: %.6g\n\n"
              "visualize_imu_forward: 0\nvisualize_camera_size: 0.4\n"
-             % (output_path, 1 if rolling_shutter else 0, readout_time if rolling_shutter else 0))
+             % (int(v["max_cnt"]), int(v["min_dist"]), int(v["freq"]), float(v["F_threshold"]),
+                noise_text, output_path, int(v["estimate_td"]), float(v["td"]),
+                1 if rolling_shutter else 0, readout_time if rolling_shutter else 0))
     with open(path, "w") as f:
         f.write(text)

@@ -1,0 +1,18 @@
+# Real EuRoC V1_02_medium flight (Vicon room) with its RECORDED 200 Hz ADIS16448 IMU
+# (real vibration, noise and bias drift) and its real cam0 image times;
+# images rendered along the ground truth. CI: 20 s from about 1.5 s
+# before take-off; constant offset td = 0.060 s (recorded image stamp = true
+# capture time - td).
+description: "CI: 20 s V1_02_medium real IMU, EuRoC cam0 global shutter, td +60 ms"
+trajectory:
+  type: euroc
+  sequence: V1_02_medium
+  start: 1.9
+  duration: 20.0
+camera:
+  shutter: global
+imu:
+  source: recorded
+td:
+  profile: constant
+  value: 0.060
