@@ -11,11 +11,11 @@ trajectory:
   walk_area: [1.8, 1.4]
   height: [1.2, 1.6]
 scene:
-  min_size: [4.5, 4.0, 2.7]
+  min_size: [7.0, 6.0, 2.7]
   margin: 1.5
   room_texture: plain
-  posters: 12
-  boxes: 4
+  posters: 30
+  boxes: 10
   pillars: 0
   weak_texture_fraction: 0.3
   clearance: 0.6
@@ -33,6 +33,9 @@ camera:
           0.008737734578, 0.012072067662, 0.999888952423, 0.016000000000,
           0.0, 0.0, 0.0, 1.0]
   rate_hz: 20.0
+  # a RealSense-like sensor indoors: about 3.5 grey levels of noise at mid grey
+  read_noise: 2.0
+  shot_noise: 0.08
   interval_jitter: 0.010
   shutter: global
 imu:

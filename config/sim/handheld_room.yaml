@@ -1,7 +1,7 @@
 # Hand-held RealSense-like recording in a plain room: a person walks at
 # 0.3-0.65 m/s between points of a 3.6 x 2.8 m floor area, pans slowly, pauses
 # (1-3 s) and starts standing still for 1-2 s; body 1.2-1.6 m above the floor.
-# Painted walls and ceiling with posters (12) and a few boxes: sparse texture
+# Painted walls and ceiling with posters and boxes (about 1.7 m or more away): sparse texture
 # (a VINS-Mono-like tracker keeps 30-80 features tracked over 5 frames or more
 # on 40-90 % of the frames, depending on the seed, and none on bare walls).
 # Consumer sensors: 640x360 gray global-shutter pinhole at 20 Hz with frame
@@ -16,11 +16,11 @@ trajectory:
   walk_area: [1.8, 1.4]
   height: [1.2, 1.6]
 scene:
-  min_size: [4.5, 4.0, 2.7]
+  min_size: [7.0, 6.0, 2.7]
   margin: 1.5
   room_texture: plain
-  posters: 12
-  boxes: 4
+  posters: 30
+  boxes: 10
   pillars: 0
   weak_texture_fraction: 0.3
   clearance: 0.6
@@ -38,6 +38,9 @@ camera:
           0.008737734578, 0.012072067662, 0.999888952423, 0.016000000000,
           0.0, 0.0, 0.0, 1.0]
   rate_hz: 20.0
+  # a RealSense-like sensor indoors: about 3.5 grey levels of noise at mid grey
+  read_noise: 2.0
+  shot_noise: 0.08
   interval_jitter: 0.010
   shutter: global
 imu:

@@ -121,6 +121,7 @@ void Estimator::reset(const std::string& why) {
   window_.clear();
   landmarks_.clear();
   prior_.reset();
+  rejected_ids_.clear();
   initialized_ = false;
   failure_ = why;
   Eigen::Map<Vector3d>{extrinsic_} = opt_.p_b_c;
@@ -453,6 +454,7 @@ void Estimator::rejectOutliers() {
   for (const auto& [id, e] : err)
     if (e.first / e.second > 3.0) bad.insert(id);
   rejected_landmarks_ = static_cast<int>(bad.size());
+  rejected_ids_.insert(bad.begin(), bad.end());
   std::set<double*> from_prior;
   for (int id : bad) {
     auto it = landmarks_.find(id);
@@ -499,13 +501,18 @@ std::string Estimator::checkFailure(const NavState& before) const {
     ss << rejected_landmarks_ << " of " << solve_landmarks_ << " landmarks stopped fitting the estimate in one solve";
     return ss.str();
   }
+  // Only tracks the estimate has lost count: features that are not yet
+  // triangulated for want of parallax (a pan while standing still, a pause)
+  // are not a divergence.
   const Frame& newest = *window_.back();
-  int fitting = 0;
+  int fitting = 0, lost = 0;
   for (const auto& [id, xy] : newest.obs) {
     auto it = landmarks_.find(id);
     fitting += it != landmarks_.end() && it->second.triangulated;
+    lost += rejected_ids_.count(id) > 0;
   }
-  if (newest.obs.size() >= 50 && fitting < 5 && window_.size() >= static_cast<size_t>(opt_.num_keyframes)) {
+  if (newest.obs.size() >= 50 && fitting < 5 && 2 * lost >= static_cast<int>(newest.obs.size()) &&
+      window_.size() >= static_cast<size_t>(opt_.num_keyframes)) {
     std::ostringstream ss;
     ss << "only " << fitting << " of the newest frame's " << newest.obs.size() << " tracked features fit the estimate";
     return ss.str();
@@ -741,6 +748,12 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
     return true;
   }
   fillOutput(o);
+  // Rejected tracks are remembered while the tracker still follows them.
+  {
+    const std::set<int> tracked(t.ids.begin(), t.ids.end());
+    for (auto it = rejected_ids_.begin(); it != rejected_ids_.end();)
+      it = tracked.count(*it) ? std::next(it) : rejected_ids_.erase(it);
+  }
   slideWindow(&o->marginalization_ms);
   // IMU older than the window (with room for negative offsets) is not needed again.
   imu_.dropBefore(window_.front()->stamp - 0.4);

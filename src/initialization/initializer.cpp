@@ -250,18 +250,20 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     shared.reserve(pre.size());
     for (auto& p : pre) shared.push_back(std::make_shared<const Preintegration>(std::move(p)));
     const double len0 = windowLength(xc);
-    const bool ok = refineVisualInertial(&xc, &p_w_f, frames, shared, opt_.R_b_c, opt_.p_b_c, g_w,
+    std::vector<NavState> refined = xc;
+    std::map<int, Eigen::Vector3d> refined_points = p_w_f;
+    const bool ok = refineVisualInertial(&refined, &refined_points, frames, shared, opt_.R_b_c, opt_.p_b_c, g_w,
                                          opt_.refinement, &d.refinement, &why);
     d.ms_refine = msSince(t0);
-    if (!ok) return fail("refinement", why);
-    if (d.refinement.rms_px > opt_.max_refined_rms_px) {
-      std::ostringstream ss;
-      ss.precision(3);
-      ss << "refined window does not fit the images: reprojection RMS " << d.refinement.rms_px << " px (max "
-         << opt_.max_refined_rms_px << " px)";
-      return fail("refinement", ss.str());
+    // A refinement that fails or leaves the window off the images started too
+    // far away: the aligned window (what VINS-Mono hands over) goes on, and
+    // the estimator refines it with the next frames.
+    d.refinement_used = ok && d.refinement.rms_px <= opt_.max_refined_rms_px;
+    if (d.refinement_used) {
+      xc = std::move(refined);
+      p_w_f = std::move(refined_points);
+      if (len0 > 0.0) scale *= windowLength(xc) / len0;
     }
-    if (len0 > 0.0) scale *= windowLength(xc) / len0;
   }
 
   InitialState st;

@@ -174,6 +174,7 @@ class Estimator {
   std::unique_ptr<ceres::Manifold> frame_manifold_fixed_td_;
   int solve_landmarks_ = 0;
   int rejected_landmarks_ = 0;  // by the last rejectOutliers
+  std::set<int> rejected_ids_;  // tracks rejected as outliers, while still tracked
   std::vector<std::pair<int, Eigen::Vector3d>> retired_;
 };
 

@@ -34,10 +34,10 @@ struct InitializerOptions {
   // new frame and the one before is below keyframe_parallax_px and they are
   // closer than max_keyframe_interval.
   double keyframe_parallax_px = 10.0;  // on the 460 px virtual focal
-  double max_keyframe_interval = 0.3;  // [s]
+  double max_keyframe_interval = 1.0;  // [s]
   // Frames closer than this to the one before are dropped the same way: the
   // window spans at least (K - 1) * min_frame_interval, for the scale.
-  double min_frame_interval = 0.2;     // [s]
+  double min_frame_interval = 0.1;     // [s]
   // An attempt at most this often in data time (after a refusal): bounds the
   // cost while waiting, deterministically. VINS-Mono retries every 0.1 s.
   double min_attempt_interval = 0.2;   // [s]
@@ -61,8 +61,8 @@ struct InitializerOptions {
   bool enable_covariance_weighting = true;
   bool model_visual_noise = true;      // see AlignmentOptions::model_visual_noise
   bool estimate_acc_bias = false;      // see AlignmentOptions::estimate_acc_bias
-  // Refused when the refined window's reprojection RMS (on the virtual
-  // focal) is above this: the window does not fit the images (SfM's own
+  // The refined window is kept when its reprojection RMS (on the virtual
+  // focal) is at most this, else the aligned one is handed over (SfM's own
   // bound is max_final_rms_px).
   double max_refined_rms_px = 5.0;
   // After the alignment: a short visual-inertial bundle adjustment of the
@@ -101,6 +101,7 @@ struct InitializerDiagnostics {
   AlignmentResult alignment;
   RefinementResult refinement;
   double acc_excitation = 0.0;  // std of the per-interval mean specific force [m/s^2]
+  bool refinement_used = false;  // false: the refinement failed or did not fit, the aligned window was handed over
   double td_used = 0.0, td_sigma_used = 0.0;  // the offset handed over and its prior sigma [s]
   bool attempted = false;       // false: no new attempt yet (min_attempt_interval), reason of the last one
   double ms_sfm = 0.0, ms_td = 0.0, ms_align = 0.0, ms_refine = 0.0, ms_total = 0.0;
