@@ -3,6 +3,7 @@
 # (Not named InitialState: the generated td_vio::InitialState would clash with the core struct.)
 Header header            # stamp: image stamp of the newest window frame; frame_id: "world"
 float64 td               # image clock + td = IMU clock [s]; frame k was taken at IMU time stamps[k] + td
+float64 td_sigma         # its standard deviation [s]: the estimator's prior on the first frame's td
 float64[] stamps         # image stamps of the window frames, oldest first (image clock) [s]
 # Body (IMU) states at IMU time stamps[k], world frame z up, yaw of state 0 zero, metric;
 # parallel arrays, 3 (or 4) values per state.

@@ -78,6 +78,21 @@ def summary_from_outputs(run_dir, td_csv):
     return s
 
 
+def read_first_stamp(data):
+    with open(os.path.join(data, "td.csv")) as f:
+        names = f.readline().lstrip("#").strip().split(",")
+    return float(np.loadtxt(os.path.join(data, "td.csv"), delimiter=",", comments="#", ndmin=2)[0, names.index("stamp_ns")]) * 1e-9
+
+
+def first_translation_s(gt_tum, t_first_image, speed=0.05):
+    """Seconds from the first image to the first time the true speed exceeds
+    `speed` [m/s]: monocular VIO needs translation, a pan in place is not enough."""
+    gt = np.loadtxt(gt_tum, comments="#", ndmin=2)
+    v = np.linalg.norm(np.diff(gt[:, 1:4], axis=0), axis=1) / np.diff(gt[:, 0])
+    moving = np.nonzero(v > speed)[0]
+    return None if len(moving) == 0 else float(gt[moving[0], 0] - t_first_image)
+
+
 def render(scenario, seed, td, max_cnt, duration, dest, log):
     if os.path.exists(os.path.join(dest, "info.yaml")) and os.path.exists(os.path.join(dest, "sim.bag")):
         return dest
@@ -135,6 +150,10 @@ def run_case(case, args):
                coverage=s["coverage"], resets=s["resets"], reset_reasons=s["reset_reasons"],
                ate_m=s.get("ate_m"), realtime_factor=s.get("realtime_factor"),
                waiting_reason=s.get("waiting_reason"))
+    first_translation = first_translation_s(os.path.join(data, "groundtruth.tum"), read_first_stamp(data))
+    row["first_translation_s"] = first_translation
+    row["delay_after_translation_s"] = (None if s["time_to_first_estimate_s"] is None or first_translation is None
+                                        else s["time_to_first_estimate_s"] - first_translation)
     if s["time_to_first_estimate_s"] is not None and first_motion is not None:
         row["delay_after_motion_s"] = s["time_to_first_estimate_s"] - float(first_motion)
     else:
@@ -142,6 +161,8 @@ def run_case(case, args):
     if s.get("final_td_s") is not None:
         row["td_error_ms"] = 1e3 * (s["final_td_s"] - (td_true[-1] + 0.5 * readout))
     row["max_cnt"] = (sc.get("vins") or {}).get("max_cnt", args.max_cnt)
+    if row["td"] is None:
+        row["td"] = float(td_true[0])
     return row
 
 
@@ -150,15 +171,16 @@ def fmt(v, spec):
 
 
 def table(rows, limit_s):
-    lines = ["| case | td [ms] | first motion [s] | first estimate [s] | after motion [s] | coverage | resets | ATE [m] | final td err [ms] | x real time |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| case | td [ms] | first motion [s] | first translation [s] | first estimate [s] | after motion [s] | after translation [s] | coverage | resets | ATE [m] | final td err [ms] | x real time |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "error" in r:
-            lines.append("| %s | %+.0f | %s |" % (r["name"], 1e3 * r["td"], r["error"]))
+            lines.append("| %s | %s | %s |" % (r["name"], fmt(None if r["td"] is None else 1e3 * r["td"], "+.0f"), r["error"]))
             continue
-        lines.append("| %s | %+.0f | %s | %s | %s | %s | %d | %s | %s | %s |" % (
-            r["name"], 1e3 * r["td"], fmt(r["first_motion_s"], ".2f"), fmt(r["first_estimate_s"], ".2f"),
-            fmt(r["delay_after_motion_s"], ".2f"), fmt(r["coverage"], ".3f"), r["resets"], fmt(r["ate_m"], ".3f"),
+        lines.append("| %s | %+.0f | %s | %s | %s | %s | %s | %s | %d | %s | %s | %s |" % (
+            r["name"], 1e3 * r["td"], fmt(r["first_motion_s"], ".2f"), fmt(r["first_translation_s"], ".2f"),
+            fmt(r["first_estimate_s"], ".2f"), fmt(r["delay_after_motion_s"], ".2f"),
+            fmt(r["delay_after_translation_s"], ".2f"), fmt(r["coverage"], ".3f"), r["resets"], fmt(r["ate_m"], ".3f"),
             fmt(r.get("td_error_ms"), "+.1f"), fmt(r["realtime_factor"], ".2f")))
     ok = [r for r in rows if "error" not in r]
     delays = [r["delay_after_motion_s"] for r in ok]
@@ -168,10 +190,14 @@ def table(rows, limit_s):
     ate = [r["ate_m"] for r in ok if r["ate_m"] is not None]
     tde = [abs(r["td_error_ms"]) for r in ok if r.get("td_error_ms") is not None]
     resets = sum(r["resets"] for r in ok)
+    after_tr = [r["delay_after_translation_s"] for r in ok if r.get("delay_after_translation_s") is not None]
+    within_tr = sum(1 for d in after_tr if d <= limit_s)
     summary = [
         "",
-        "cases: %d; started: %d; first estimate within %.1f s of the first motion: %d (%.0f %%)" % (
-            len(rows), len(started), limit_s, within, 100.0 * within / max(1, len(rows))),
+        "cases: %d; started: %d; first estimate within %.1f s of the first motion: %d (%.0f %%), "
+        "of the first translation: %d (%.0f %%)" % (
+            len(rows), len(started), limit_s, within, 100.0 * within / max(1, len(rows)),
+            within_tr, 100.0 * within_tr / max(1, len(rows))),
         "delay after motion [s]: mean %s, worst %s" % (fmt(np.mean(started) if started else None, ".2f"),
                                                      fmt(max(started) if started else None, ".2f")),
         "coverage: mean %s, worst %s; resets: %d in %d cases" % (
@@ -190,6 +216,7 @@ def main(argv=None):
     ap.add_argument("--seeds", default="100-109", help="e.g. 100-129 or 1,2,5")
     ap.add_argument("--td", type=float, default=None, help="one offset for every case [s]")
     ap.add_argument("--td-range", type=float, default=0.08, help="else drawn per seed in [-r, r] [s]")
+    ap.add_argument("--scenario-td", action="store_true", help="keep each scenario's own offset")
     ap.add_argument("--max-cnt", type=int, default=None, help="tracker feature cap (VINS-Mono max_cnt)")
     ap.add_argument("--duration", type=float, default=None, help="image span override [s]")
     ap.add_argument("--limit", type=float, default=2.0, help="first-estimate goal after the first motion [s]")
@@ -208,8 +235,8 @@ def main(argv=None):
     for scenario in args.scenario:
         stem = os.path.splitext(os.path.basename(scenario))[0]
         for seed in parse_seeds(args.seeds):
-            td = case_td(seed, args.td_range, args.td)
-            tag = "%s_s%d_td%+04d" % (stem, seed, int(round(1e3 * td)))
+            td = None if args.scenario_td else case_td(seed, args.td_range, args.td)
+            tag = "%s_s%d" % (stem, seed) if td is None else "%s_s%d_td%+04d" % (stem, seed, int(round(1e3 * td)))
             if args.max_cnt is not None:
                 tag += "_f%d" % args.max_cnt
             if args.duration is not None:

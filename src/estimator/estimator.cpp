@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -69,6 +70,7 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
   o.gauge_prior = y.integer("gauge_prior", o.gauge_prior ? 1 : 0) != 0;
+  o.acc_bias_prior_sigma = y.number("acc_bias_prior_sigma", o.acc_bias_prior_sigma);
   if (o.num_keyframes < 2 || o.num_recent < 1)
     throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
   if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
@@ -122,6 +124,7 @@ void Estimator::reset(const std::string& why) {
   landmarks_.clear();
   prior_.reset();
   rejected_ids_.clear();
+  few_landmarks_since_ = std::numeric_limits<double>::infinity();
   initialized_ = false;
   failure_ = why;
   Eigen::Map<Vector3d>{extrinsic_} = opt_.p_b_c;
@@ -227,12 +230,18 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     // prior carries it on through the landmarks it keeps.
     // The initialiser's offset enters as a prior on the first frame's td_k
     // with its uncertainty: a wide one when the search could not see it.
+    // The accelerometer bias starts near the initialiser's (held at zero
+    // there) within the sensor's turn-on spread.
     const bool td_prior = opt_.estimate_td && init.td_sigma > 0.0 && std::isfinite(init.td_sigma);
-    if (opt_.gauge_prior || td_prior) {
+    const bool ba_prior = opt_.acc_bias_prior_sigma > 0.0;
+    if (opt_.gauge_prior || td_prior || ba_prior) {
       auto m = std::make_shared<Marginalization>();
       Frame* f0 = window_.front().get();
       if (opt_.gauge_prior) m->addFactor(std::make_unique<FrameGaugePrior>(f0->x, 1e-3, 1e-3), nullptr, {f0->x}, {});
       if (td_prior) m->addFactor(std::make_unique<FrameTdPrior>(init.td, init.td_sigma), nullptr, {f0->x}, {});
+      if (ba_prior)
+        m->addFactor(std::make_unique<AccBiasPrior>(stateOf(*window_.front()).ba, opt_.acc_bias_prior_sigma), nullptr,
+                     {f0->b}, {});
       if (m->marginalize()) prior_ = m;
     }
   } else {
@@ -301,6 +310,13 @@ void Estimator::solve(EstimatorOutput* out) {
       used.insert(id);
     }
   solve_landmarks_ = static_cast<int>(used.size());
+  {
+    const Frame& newest = *window_.back();
+    const bool few = solve_landmarks_ < opt_.min_solve_landmarks &&
+                     static_cast<int>(newest.obs.size()) >= 3 * opt_.min_solve_landmarks;
+    if (!few) few_landmarks_since_ = std::numeric_limits<double>::infinity();
+    else if (!std::isfinite(few_landmarks_since_)) few_landmarks_since_ = newest.stamp;
+  }
 
   // The solve works on copies of the states in one buffer, laid out in window
   // order (frames, extrinsic, the prior's landmarks, the others by id). Ceres
@@ -482,7 +498,8 @@ void Estimator::marginalizeFromPrior(const std::set<double*>& blocks) {
 }
 
 std::string Estimator::checkFailure(const NavState& before) const {
-  const NavState x = stateOf(*window_.back());
+  const Frame& newest = *window_.back();
+  const NavState x = stateOf(newest);
   if (x.ba.norm() > 2.5) return "accelerometer bias estimate above 2.5 m/s^2";
   if (x.bg.norm() > 1.0) return "gyroscope bias estimate above 1.0 rad/s";
   if ((x.p_w_b - before.p_w_b).norm() > 5.0) return "position jumped by more than 5 m in one frame";
@@ -501,10 +518,22 @@ std::string Estimator::checkFailure(const NavState& before) const {
     ss << rejected_landmarks_ << " of " << solve_landmarks_ << " landmarks stopped fitting the estimate in one solve";
     return ss.str();
   }
+  // The images stopped holding the estimate: for a while almost no landmark
+  // fits although the tracker follows many features, and the window, on the
+  // IMU alone, speeds up (a wrong accelerometer bias grows the velocity
+  // without bound). Standing still and panning leaves as few landmarks (no
+  // parallax to triangulate new ones) but not the speed.
+  if (few_landmarks_since_ < newest.stamp - opt_.max_imu_only_time &&
+      x.v_w_b.norm() > opt_.max_imu_only_speed) {
+    std::ostringstream ss;
+    ss.precision(3);
+    ss << "only " << solve_landmarks_ << " landmarks fit the estimate for " << newest.stamp - few_landmarks_since_
+       << " s while " << newest.obs.size() << " features are tracked, at " << x.v_w_b.norm() << " m/s";
+    return ss.str();
+  }
   // Only tracks the estimate has lost count: features that are not yet
   // triangulated for want of parallax (a pan while standing still, a pause)
   // are not a divergence.
-  const Frame& newest = *window_.back();
   int fitting = 0, lost = 0;
   for (const auto& [id, xy] : newest.obs) {
     auto it = landmarks_.find(id);

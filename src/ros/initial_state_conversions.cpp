@@ -40,6 +40,7 @@ InitialStateMsg::Ptr toInitialStateMsg(const InitialState& s, const std_msgs::He
   InitialStateMsg::Ptr m(new InitialStateMsg);
   m->header = header;
   m->td = s.td;
+  m->td_sigma = s.td_sigma;
   m->stamps = s.stamps;
   for (const NavState& x : s.states) {
     put3(&m->p_w_b, x.p_w_b);
@@ -70,8 +71,11 @@ InitialState fromInitialStateMsg(const InitialStateMsg& m) {
   checkSize("p_w_f", m.p_w_f.size(), 3 * m.landmark_ids.size());
   for (const auto* f : {&m.stamps, &m.p_w_b, &m.v_w_b, &m.q_w_b, &m.ba, &m.bg, &m.p_w_f}) checkFinite("arrays", *f);
   if (!std::isfinite(m.td) || !std::isfinite(m.scale)) throw std::invalid_argument("InitialStateMsg: non-finite td or scale");
+  if (!(m.td_sigma > 0.0) || !std::isfinite(m.td_sigma))
+    throw std::invalid_argument("InitialStateMsg: td_sigma must be positive and finite");
   InitialState s;
   s.td = m.td;
+  s.td_sigma = m.td_sigma;
   s.stamps = m.stamps;
   s.states.resize(n);
   for (size_t k = 0; k < n; ++k) {

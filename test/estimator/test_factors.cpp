@@ -198,6 +198,19 @@ TEST(FrameTdPrior, JacobianAndWeight) {
   EXPECT_NEAR(r, 0.011 / 0.02, 1e-12);
 }
 
+TEST(AccBiasPrior, JacobianAndWeight) {
+  AccBiasPrior f(Vector3d(0.1, -0.2, 0.05), 0.2);
+  const std::vector<double> b = {0.3, -0.1, 0.05, 0.01, 0.02, -0.03};
+  std::string report;
+  EXPECT_LT(jacobianError(f, {b}, &report), 1e-9) << report;
+  double r[3];
+  const double* p[1] = {b.data()};
+  f.Evaluate(p, r, nullptr);
+  EXPECT_NEAR(r[0], 0.2 / 0.2, 1e-12);
+  EXPECT_NEAR(r[1], 0.1 / 0.2, 1e-12);
+  EXPECT_NEAR(r[2], 0.0, 1e-12);
+}
+
 // At its own linearisation point and away from it (position, and a rotation
 // of about 30 deg, where the yaw row's Jr^-1 matters).
 TEST(FrameGaugePrior, JacobiansMatchCentralDifferences) {

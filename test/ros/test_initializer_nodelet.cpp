@@ -97,6 +97,9 @@ TEST(InitializerNodelet, InitialisesWithTheOffsetAndAgainAfterReset) {
   const InitialState st = ros_adapter::fromInitialStateMsg(*first);
   // Same goals as the core test on this bag: td within 10 ms, window of K frames.
   EXPECT_NEAR(st.td, 0.060, 0.010);
+  // The offset search saw the offset: its own sigma (2-6 ms), not the wide prior of an unseen one.
+  EXPECT_GE(st.td_sigma, 0.002);
+  EXPECT_LT(st.td_sigma, 0.02);
   EXPECT_EQ(st.states.size(), 11u);
   EXPECT_GT(st.scale, 0.0);
   EXPECT_GT(st.p_w_f.size(), 20u);

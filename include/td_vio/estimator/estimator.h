@@ -17,6 +17,7 @@
 #include <ceres/manifold.h>
 
 #include <deque>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -53,6 +54,15 @@ struct EstimatorOptions {
   // Ceres' relative cost change that ends a solve before max_num_iterations.
   double function_tolerance = 1e-4;
   double initial_trust_region_radius = 1e9;  // Levenberg-Marquardt's first 1/damping
+  // Failure: fewer landmarks than this in the solve for max_imu_only_time
+  // while the tracker follows three times as many features and the speed
+  // estimate is above max_imu_only_speed.
+  int min_solve_landmarks = 8;
+  double max_imu_only_time = 2.0;   // [s]
+  double max_imu_only_speed = 1.0;  // [m/s]
+  // Prior on the first window's accelerometer bias around the initialiser's
+  // (0: none); YAML key acc_bias_prior_sigma.
+  double acc_bias_prior_sigma = 0.2;  // [m/s^2]
   bool gauge_prior = true;  // hold the first frame's position and yaw (1 mm, 1 mrad) at initialisation
 
   // VINS-Mono keys (estimate_td, td, rolling_shutter(_tr), estimate_extrinsic,
@@ -175,6 +185,9 @@ class Estimator {
   int solve_landmarks_ = 0;
   int rejected_landmarks_ = 0;  // by the last rejectOutliers
   std::set<int> rejected_ids_;  // tracks rejected as outliers, while still tracked
+  // Since when fewer than min_solve_landmarks landmarks are in the solve while
+  // the newest frame tracks three times as many features (infinity: not so).
+  double few_landmarks_since_ = std::numeric_limits<double>::infinity();
   std::vector<std::pair<int, Eigen::Vector3d>> retired_;
 };
 

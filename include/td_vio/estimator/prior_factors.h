@@ -29,6 +29,27 @@ class FrameTdPrior : public ceres::SizedCostFunction<1, kFrameSize> {
   double mean_, w_;
 };
 
+// The accelerometer bias near ba0 (the sensor's turn-on bias spread):
+// without it a window with little rotation can trade an attitude error for
+// a bias, the two being indistinguishable until the body turns.
+class AccBiasPrior : public ceres::SizedCostFunction<3, kBiasSize> {
+ public:
+  AccBiasPrior(const Eigen::Vector3d& ba0, double sigma) : ba0_(ba0), w_(1.0 / sigma) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    Eigen::Map<Eigen::Vector3d>{r} = w_ * (Eigen::Vector3d(p[0] + kBiasA) - ba0_);
+    if (J && J[0]) {
+      Eigen::Map<Eigen::Matrix<double, 3, kBiasSize, Eigen::RowMajor>> Jm(J[0]);
+      Jm.setZero();
+      Jm.block<3, 3>(0, kBiasA) = w_ * Eigen::Matrix3d::Identity();
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d ba0_;
+  double w_;
+};
+
 // The gauge (position and yaw, unobservable) held at a frame's values x0:
 // r = [(p - p0) / sigma_p, z_w . R0 log(q0^-1 q) / sigma_yaw], the yaw being
 // the world-z component of the rotation from q0 to q. Jacobians w.r.t. the

@@ -34,10 +34,10 @@ struct InitializerOptions {
   // new frame and the one before is below keyframe_parallax_px and they are
   // closer than max_keyframe_interval.
   double keyframe_parallax_px = 10.0;  // on the 460 px virtual focal
-  double max_keyframe_interval = 1.0;  // [s]
+  double max_keyframe_interval = 0.3;  // [s]
   // Frames closer than this to the one before are dropped the same way: the
   // window spans at least (K - 1) * min_frame_interval, for the scale.
-  double min_frame_interval = 0.1;     // [s]
+  double min_frame_interval = 0.2;     // [s]
   // An attempt at most this often in data time (after a refusal): bounds the
   // cost while waiting, deterministically. VINS-Mono retries every 0.1 s.
   double min_attempt_interval = 0.2;   // [s]
