@@ -40,22 +40,10 @@ def ideal_imu(trajectory, t, gravity=GRAVITY):
 
 def add_noise(rng, gyro, acc, dt, noise, bias_gyro0, bias_acc0, enabled=True):
     """Returns measured gyro, acc and the true biases at every sample."""
-    n = len(gyro)
     sq = np.sqrt(dt)
-    if not enabled:
-        bg = np.tile(np.asarray(bias_gyro0, float), (n, 1))
-        ba = np.tile(np.asarray(bias_acc0, float), (n, 1))
-        return gyro + bg, acc + ba, bg, ba
-    # draw all four streams in a fixed order: deterministic for a seed
-    wg = rng.standard_normal((n, 3)) * (noise["gyroscope_noise_density"] / sq)
-    wa = rng.standard_normal((n, 3)) * (noise["accelerometer_noise_density"] / sq)
-    dbg = rng.standard_normal((n, 3)) * (noise["gyroscope_random_walk"] * sq)
-    dba = rng.standard_normal((n, 3)) * (noise["accelerometer_random_walk"] * sq)
-    dbg[0] = 0.0
-    dba[0] = 0.0
-    bg = np.asarray(bias_gyro0, float) + np.cumsum(dbg, axis=0)
-    ba = np.asarray(bias_acc0, float) + np.cumsum(dba, axis=0)
-    return gyro + bg + wg, acc + ba + wa, bg, ba
+    return _measure(rng, gyro, acc, noise["gyroscope_noise_density"] / sq, noise["accelerometer_noise_density"] / sq,
+                    noise["gyroscope_random_walk"] * sq, noise["accelerometer_random_walk"] * sq,
+                    bias_gyro0, bias_acc0, enabled)
 
 
 def add_noise_vins(rng, gyro, acc, dt, noise, bias_gyro0, bias_acc0, enabled=True):
@@ -63,15 +51,23 @@ def add_noise_vins(rng, gyro, acc, dt, noise, bias_gyro0, bias_acc0, enabled=Tru
     one reading's white noise has std acc_n, one step of dt moves a bias by
     N(0, (acc_w dt)^2) - exactly what a VINS-Mono YAML with these values tells
     the estimator."""
+    return _measure(rng, gyro, acc, noise["gyr_n"], noise["acc_n"], noise["gyr_w"] * dt, noise["acc_w"] * dt,
+                    bias_gyro0, bias_acc0, enabled)
+
+
+def _measure(rng, gyro, acc, white_gyro, white_acc, step_gyro, step_acc, bias_gyro0, bias_acc0, enabled):
+    """Readings with white noise of the given per-sample stds and biases that
+    walk by steps of the given stds; also returns the true biases."""
     n = len(gyro)
     if not enabled:
         bg = np.tile(np.asarray(bias_gyro0, float), (n, 1))
         ba = np.tile(np.asarray(bias_acc0, float), (n, 1))
         return gyro + bg, acc + ba, bg, ba
-    wg = rng.standard_normal((n, 3)) * noise["gyr_n"]
-    wa = rng.standard_normal((n, 3)) * noise["acc_n"]
-    dbg = rng.standard_normal((n, 3)) * (noise["gyr_w"] * dt)
-    dba = rng.standard_normal((n, 3)) * (noise["acc_w"] * dt)
+    # draw all four streams in a fixed order: deterministic for a seed
+    wg = rng.standard_normal((n, 3)) * white_gyro
+    wa = rng.standard_normal((n, 3)) * white_acc
+    dbg = rng.standard_normal((n, 3)) * step_gyro
+    dba = rng.standard_normal((n, 3)) * step_acc
     dbg[0] = 0.0
     dba[0] = 0.0
     bg = np.asarray(bias_gyro0, float) + np.cumsum(dbg, axis=0)

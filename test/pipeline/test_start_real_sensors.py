@@ -114,22 +114,14 @@ REAL_IMU = dict(delay_s=1.42, coverage=0.850, ate_m=0.054, td_ms=4.4)
 CONVERGED = {"ci_handheld": dict(scale=0.044, td_ms=11.6), "ci_real_imu_v1_02_tdp060": dict(scale=0.020, td_ms=10.5)}
 
 
-def test_handheld_starts_soon_after_motion(benches, tmp_path):
-    data = benches["ci_handheld"]
+@pytest.mark.parametrize("bench, bounds", [("ci_handheld", HANDHELD), ("ci_real_imu_v1_02_tdp060", REAL_IMU)])
+def test_starts_soon_after_the_first_motion(benches, tmp_path, bench, bounds):
+    data = benches[bench]
     summary, info, _ = run(data, tmp_path / "run")
-    assert_start(summary, info, HANDHELD)
+    assert_start(summary, info, bounds)
     td_err = td_errors_after(tmp_path / "run", data, 5.0)
     print("td error after 5 s: RMS %.2f ms, max %.2f ms" % (1e3 * np.sqrt(np.mean(td_err ** 2)), 1e3 * td_err.max()))
-    assert 1e3 * np.sqrt(np.mean(td_err ** 2)) < HANDHELD["td_ms"]
-
-
-def test_recorded_imu_flight_starts_soon_after_take_off(benches, tmp_path):
-    data = benches["ci_real_imu_v1_02_tdp060"]
-    summary, info, _ = run(data, tmp_path / "run")
-    assert_start(summary, info, REAL_IMU)
-    td_err = td_errors_after(tmp_path / "run", data, 5.0)
-    print("td error after 5 s: RMS %.2f ms, max %.2f ms" % (1e3 * np.sqrt(np.mean(td_err ** 2)), 1e3 * td_err.max()))
-    assert 1e3 * np.sqrt(np.mean(td_err ** 2)) < REAL_IMU["td_ms"]
+    assert 1e3 * np.sqrt(np.mean(td_err ** 2)) < bounds["td_ms"]
 
 
 @pytest.mark.parametrize("bench", ["ci_handheld", "ci_real_imu_v1_02_tdp060"])

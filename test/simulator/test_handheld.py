@@ -232,7 +232,7 @@ def test_plain_room_has_painted_walls_and_posters():
     # walls and ceiling: the two painted tiles after the photos and weak tiles
     assert all(scene.tile[f] >= n_photo + 2 for f in (0, 1, 2, 3, 5))
     posters = [(lo, hi) for lo, hi in scene.boxes if np.min(hi - lo) == pytest.approx(POSTER_DEPTH)]
-    assert len(posters) == sim.sc["scene"]["posters"] == 12
+    assert len(posters) == sim.sc["scene"]["posters"] == 30
     for lo, hi in posters:
         on_wall = (np.isclose(lo[:2], scene.room_lo[:2]) | np.isclose(hi[:2], scene.room_hi[:2]))
         assert on_wall.any() and 0.8 < 0.5 * (lo[2] + hi[2]) < 2.3
