@@ -25,8 +25,8 @@ struct SfmFrame {
 struct SfmOptions {
   double focal = 460.0;             // virtual focal [px] the pixel thresholds refer to (VINS-Mono)
   double min_parallax_px = 30.0;    // mean parallax of the initial pair
-  int min_correspondences = 20;     // of the initial pair
-  int min_inliers = 13;             // essential-matrix inliers of the initial pair (VINS-Mono: more than 12)
+  int min_correspondences = 12;     // of the initial pair (VINS-Mono: more than 20; 12 lets a 20-feature tracker start)
+  int min_inliers = 10;             // essential-matrix inliers of the initial pair (VINS-Mono: more than 12)
   double ransac_threshold_px = 1.0; // 5-point RANSAC threshold
   int min_pnp_points = 10;          // triangulated points a frame must see to be registered
   double max_reprojection_px = 4.0; // points beyond this after BA are dropped
