@@ -203,6 +203,14 @@ def run_one(case, mode, run_dir, runner, extra_args, lib_path=None):
     res = {"exit": rc, "elapsed_s": time.time() - t0}
     with open(os.path.join(run_dir, "run.log")) as f:
         res.update(parse_runner_log(f.read()))
+    # td_vio_run's summary.json: time to first estimate and coverage (an
+    # older runner or another estimator has none; the table says "-").
+    summary = os.path.join(run_dir, "summary.json")
+    if os.path.exists(summary):
+        with open(summary) as f:
+            js = json.load(f)
+        res["first_estimate_s"] = js.get("time_to_first_estimate_s")
+        res["coverage"] = js.get("coverage")
     res.update(parse_time_v(os.path.join(run_dir, "time.txt")))
     return res
 
@@ -271,18 +279,23 @@ def row_of(case, mode, ev, run, status):
         r["frame_p50_ms"] = t.get("frame_p50_ms")
         r["frame_p95_ms"] = t.get("frame_p95_ms")
     if run:
-        for k in ("realtime_factor", "cpu_s", "peak_rss_mb", "resets", "frames_in", "frames_estimated", "wall_s"):
+        for k in ("realtime_factor", "cpu_s", "peak_rss_mb", "resets", "frames_in", "frames_estimated", "wall_s",
+                  "first_estimate_s", "coverage"):
             r[k] = run.get(k)
     return r
 
 
 TABLE = [("case", "case", None), ("true td [ms]", "td_true_ms", None), ("mode", "mode", None),
+         ("first estimate [s]", "first_estimate_s", ".2f"), ("coverage", "coverage", ".3f"),
          ("ATE SE(3) [m]", "ate_se3_m", ".3f"), ("ATE Sim(3) [m]", "ate_sim3_m", ".3f"), ("scale", "scale", ".3f"),
          ("RPE 1 m [m]", "rpe1m_trans_m", ".3f"), ("RPE 1 m [deg]", "rpe1m_rot_deg", ".2f"),
          ("drift [%]", "drift_pct", ".2f"), ("td err [ms]", "td_rmse_ms", ".2f"), ("mean td [ms]", "td_mean_ms", ".1f"),
          ("frame p50 [ms]", "frame_p50_ms", ".1f"), ("frame p95 [ms]", "frame_p95_ms", ".1f"),
          ("x real time", "realtime_factor", ".1f"), ("CPU [s]", "cpu_s", ".1f"), ("peak RSS [MB]", "peak_rss_mb", ".0f"),
          ("resets", "resets", "d")]
+
+
+ATE_COLUMN = [k for _, k, _ in TABLE].index("ate_se3_m")
 
 
 def markdown_table(rows):
@@ -295,7 +308,7 @@ def markdown_table(rows):
             v = r.get(k)
             cells.append(str(v) if f is None else _fmt(v, f))
         if r.get("status") != "ok":
-            cells[3] = r["status"].split(":")[0]  # the full message is in the csv and below the table
+            cells[ATE_COLUMN] = r["status"].split(":")[0]  # the full message is in the csv and below the table
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

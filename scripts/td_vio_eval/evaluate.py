@@ -111,6 +111,12 @@ def summary(res):
     if "timing" in res:
         t = res["timing"]
         lines.append(f"  estimator per frame: p50 {t['frame_p50_ms']:.1f} ms, p95 {t['frame_p95_ms']:.1f} ms")
+    run = res.get("run")
+    if run:
+        first = run["time_to_first_estimate_s"]
+        lines.append("  run: first estimate %s after the first image, coverage %.3f, %d resets%s" % (
+            "never" if first is None else f"{first:.2f} s", run["coverage"] or 0.0, run["resets"],
+            "".join(f" [{r['count']}x {r['reason']}]" for r in run["reset_reasons"] or [])))
     for p in res.get("plots", []):
         lines.append(f"  plot: {p}")
     return "\n".join(lines)
@@ -150,5 +156,11 @@ def main(argv=None):
     except (tio.InputError, tm.EvaluationError) as e:
         print(f"evaluate: error: {e}", file=sys.stderr)
         return 2
+    # A td_vio_run folder's summary.json: when the estimate began and how much it covers.
+    run_summary = os.path.join(args.estimate, "summary.json") if os.path.isdir(args.estimate) else None
+    if run_summary and os.path.exists(run_summary):
+        with open(run_summary) as f:
+            js = json.load(f)
+        res["run"] = {k: js.get(k) for k in ("time_to_first_estimate_s", "coverage", "resets", "reset_reasons")}
     print(json.dumps(res, indent=1) if args.json else summary(res))
     return 0

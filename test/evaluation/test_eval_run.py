@@ -48,6 +48,7 @@ def test_evaluate_agrees_with_the_runner(sim_run, tmp_path):
     assert res["scale"] == pytest.approx(1.0, abs=0.05)
     assert res["td"]["rmse_ms"] < 5.0 and res["td"]["mean_ms"] == pytest.approx(60.0, abs=3.0)
     assert res["timing"]["frame_p50_ms"] > 0
+    assert res["run"]["time_to_first_estimate_s"] > 4.2 and res["run"]["coverage"] > 0.4 and res["run"]["resets"] == 0
     for name in ("top_view", "error", "td", "biases"):
         png = tmp_path / f"{name}.png"
         assert png.stat().st_size > 10000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -80,7 +81,7 @@ def test_benchmark_end_to_end(sim_run, tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     # progress bar on stderr, one table on stdout
     assert "[" in p.stderr and "3/3" in p.stderr
-    assert "| case | true td [ms] | mode | ATE SE(3) [m]" in p.stdout
+    assert "| case | true td [ms] | mode | first estimate [s] | coverage | ATE SE(3) [m]" in p.stdout
     with open(out / "results.csv") as f:
         rows = {(r["case"], r["mode"]): r for r in csv.DictReader(f)}
     assert set(rows) == {(SIM_CASE, "per-frame"), (SIM_CASE, "vins_mono"), ("april_c+60", "per-frame")}
@@ -90,9 +91,11 @@ def test_benchmark_end_to_end(sim_run, tmp_path):
     direct = tev.evaluate_run(str(base / SIM_CASE / "vins_result_no_loop.csv"), str(sim_run["gt"]))
     assert float(baseline["ate_se3_m"]) == pytest.approx(direct["ate_se3"]["rmse"], rel=1e-9)
     assert float(baseline["rpe1m_trans_m"]) == pytest.approx(direct["rpe"]["1"]["trans_mean"], rel=1e-9)
-    assert baseline["cpu_s"] == "" and baseline["td_rmse_ms"] == ""
+    assert baseline["cpu_s"] == "" and baseline["td_rmse_ms"] == "" and baseline["coverage"] == ""
     # td_vio's own rows: plausible accuracy and every resource column filled
     assert float(sim["ate_se3_m"]) < 0.05 and abs(float(sim["td_mean_ms"]) - 60.0) < 3.0
+    # the 10 s clip takes off at 4.2 s; td_vio's first estimate follows within a second
+    assert 4.2 < float(sim["first_estimate_s"]) < 5.5 and 0.4 < float(sim["coverage"]) < 0.6
     assert float(april["ate_se3_m"]) < 0.3 and abs(float(april["td_mean_ms"]) - 60.0) < 5.0
     assert float(april["scale"]) == pytest.approx(1.0, abs=0.2)
     for r in (sim, april):
