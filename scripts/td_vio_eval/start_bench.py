@@ -18,6 +18,8 @@ import sys
 import numpy as np
 import yaml
 
+from td_vio_eval import io as tio
+
 HERE = os.path.dirname(os.path.realpath(__file__))
 REPO = os.path.realpath(os.path.join(HERE, "..", ".."))
 SIMULATE = os.path.join(REPO, "scripts", "td_vio_simulate")
@@ -44,20 +46,11 @@ def case_td(seed, td_range, fixed):
     return float(np.round(rng.uniform(-td_range, td_range), 3))
 
 
-def read_true_td(path):
-    """The simulator's true offset per frame (td_s column of td.csv) [s]."""
-    with open(path) as f:
-        names = f.readline().lstrip("#").strip().split(",")
-    return np.loadtxt(path, delimiter=",", comments="#", ndmin=2)[:, names.index("td_s")]
-
-
 def summary_from_outputs(run_dir, td_csv):
     """For a runner that writes no summary.json (an older build): the same
     numbers from its td_bias.csv and log, with the same rules (estimates
     more than 0.5 s apart leave a hole)."""
-    with open(td_csv) as f:
-        names = f.readline().lstrip("#").strip().split(",")
-    stamps = np.loadtxt(td_csv, delimiter=",", comments="#", ndmin=2)[:, names.index("stamp_ns")] * 1e-9
+    stamps = tio.read_sim_td(td_csv)["stamp_s"]
     est = np.loadtxt(os.path.join(run_dir, "td_bias.csv"), delimiter=",", comments="#", ndmin=2)
     with open(os.path.join(run_dir, "run.log")) as f:
         log = f.read()
@@ -76,12 +69,6 @@ def summary_from_outputs(run_dir, td_csv):
         s["coverage"] = float(min(1.0, d[(d > 0) & (d <= 0.5)].sum() / (stamps[-1] - stamps[0])))
         s["final_td_s"] = float(est[-1, 2])
     return s
-
-
-def read_first_stamp(data):
-    with open(os.path.join(data, "td.csv")) as f:
-        names = f.readline().lstrip("#").strip().split(",")
-    return float(np.loadtxt(os.path.join(data, "td.csv"), delimiter=",", comments="#", ndmin=2)[0, names.index("stamp_ns")]) * 1e-9
 
 
 def first_translation_s(gt_tum, t_first_image, speed=0.05):
@@ -143,14 +130,13 @@ def run_case(case, args):
     sc_path = os.path.join(data, "scenario.yaml")
     with open(sc_path) as f:
         sc = yaml.safe_load(f)
-    readout = float(info.get("readout_time", 0.0) or 0.0)
-    td_true = read_true_td(os.path.join(data, "td.csv"))
+    truth = tio.read_sim_td(os.path.join(data, "td.csv"))  # td_s: the middle row's offset
     first_motion = info.get("first_motion_s")
     row.update(first_motion_s=first_motion, first_estimate_s=s["time_to_first_estimate_s"],
                coverage=s["coverage"], resets=s["resets"], reset_reasons=s["reset_reasons"],
                ate_m=s.get("ate_m"), realtime_factor=s.get("realtime_factor"),
                waiting_reason=s.get("waiting_reason"))
-    first_translation = first_translation_s(os.path.join(data, "groundtruth.tum"), read_first_stamp(data))
+    first_translation = first_translation_s(os.path.join(data, "groundtruth.tum"), truth["stamp_s"][0])
     row["first_translation_s"] = first_translation
     row["delay_after_translation_s"] = (None if s["time_to_first_estimate_s"] is None or first_translation is None
                                         else s["time_to_first_estimate_s"] - first_translation)
@@ -159,10 +145,10 @@ def run_case(case, args):
     else:
         row["delay_after_motion_s"] = None
     if s.get("final_td_s") is not None:
-        row["td_error_ms"] = 1e3 * (s["final_td_s"] - (td_true[-1] + 0.5 * readout))
+        row["td_error_ms"] = 1e3 * (s["final_td_s"] - truth["td_s"][-1])
     row["max_cnt"] = (sc.get("vins") or {}).get("max_cnt", args.max_cnt)
     if row["td"] is None:
-        row["td"] = float(td_true[0])
+        row["td"] = float(truth["td_clock_s"][0])
     return row
 
 

@@ -94,9 +94,8 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
   auto init = std::make_shared<Initializer>(options);
   auto fed_frames = std::make_shared<double>(-1e300);
   auto fed_imu = std::make_shared<double>(-1e300);
-  auto last_why = std::make_shared<std::string>();
-  return [init, fed_frames, fed_imu, last_why](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
-                                               InitialState* out, std::string* why) {
+  return [init, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
+                                     InitialState* out, std::string* why) {
     // Time went back (a restarted stream): start from nothing.
     if ((!imu.empty() && imu.back().t < *fed_imu) || (!frames.empty() && frames.back().stamp < *fed_frames)) {
       init->reset();
@@ -123,15 +122,13 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
       return false;
     }
     if (!added) {  // nothing new to try: the last attempt's reason stands
-      *why = last_why->empty() ? "waiting for IMU past the newest frame" : *last_why;
+      *why = init->lastRefusal().empty() ? "waiting for IMU past the newest frame" : init->lastRefusal();
       return false;
     }
     if (init->tryInitialize(out, why)) {
       init->reset();
-      last_why->clear();
       return true;
     }
-    *last_why = *why;
     return false;
   };
 }

@@ -11,6 +11,7 @@ by each constant's comment."""
 import json
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,9 @@ import pytest
 import yaml
 
 REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "scripts"))
+
+from td_vio_eval import io as tio  # noqa: E402
 RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
 SIMULATE = REPO / "scripts" / "td_vio_simulate"
 
@@ -71,13 +75,10 @@ def sim3_scale_after(out, data, start_s):
 def td_errors_after(out, data, start_s):
     """|td_k - true td| [s] of the frames estimated after start_s."""
     est = np.loadtxt(out / "td_bias.csv", delimiter=",", comments="#", ndmin=2)
-    with open(data / "td.csv") as f:
-        names = f.readline().lstrip("#").strip().split(",")
-    truth = np.loadtxt(data / "td.csv", delimiter=",", comments="#", ndmin=2)
-    stamp_true = truth[:, names.index("stamp_ns")] * 1e-9
+    truth = tio.read_sim_td(str(data / "td.csv"))
     sel = est[:, 0] >= est[0, 0] + start_s
-    idx = np.clip(np.searchsorted(stamp_true, est[sel, 0] - 1e-4), 0, len(stamp_true) - 1)
-    return np.abs(est[sel, 2] - truth[idx, names.index("td_s")])
+    idx = np.clip(np.searchsorted(truth["stamp_s"], est[sel, 0] - 1e-4), 0, len(truth["stamp_s"]) - 1)
+    return np.abs(est[sel, 2] - truth["td_s"][idx])
 
 
 @pytest.fixture(scope="module")
@@ -130,9 +131,7 @@ def test_estimator_converges_from_an_uncertain_start(benches, tmp_path, bench):
     and td 40 ms beyond the true offset: after 10 s the window's scale and td
     are as close as in a run from the initialiser, without a reset."""
     data = benches[bench]
-    with open(data / "td.csv") as f:
-        names = f.readline().lstrip("#").strip().split(",")
-    td_true = np.loadtxt(data / "td.csv", delimiter=",", comments="#", ndmin=2)[0, names.index("td_s")]
+    td_true = tio.read_sim_td(str(data / "td.csv"))["td_s"][0]
     # --init ground-truth starts from the YAML's td (0): the error takes it to true td + 40 ms.
     summary, info, _ = run(data, tmp_path / "run", "--init", "ground-truth",
                            "--init-error", "0.05,1.0,%.4f" % (td_true + 0.04))

@@ -129,6 +129,8 @@ class Initializer {
 
   void reset();
   const InitializerOptions& options() const { return opt_; }
+  // Why the last attempt on a full window was refused ("" after a success).
+  const std::string& lastRefusal() const { return last_why_not_; }
 
  private:
   bool attempt(InitialState* out, std::string* why_not, InitializerDiagnostics* diag);
