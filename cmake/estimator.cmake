@@ -14,6 +14,8 @@ install(TARGETS td_vio_estimator
 if(CATKIN_ENABLE_TESTING)
   td_vio_gtest(test_estimator_factors test/estimator/test_factors.cpp)
   target_link_libraries(test_estimator_factors td_vio_estimator)
+  td_vio_gtest(test_estimator_at_rest test/estimator/test_estimator_at_rest.cpp)
+  target_link_libraries(test_estimator_at_rest td_vio_estimator)
 endif()
 
 # Pipeline (tracker -> initialiser -> estimator), ROS-free.

@@ -5,6 +5,7 @@ add_library(td_vio_initialization
   src/initialization/time_offset_search.cpp
   src/initialization/visual_inertial_alignment.cpp
   src/initialization/visual_inertial_refinement.cpp
+  src/initialization/static_start.cpp
   src/initialization/initializer.cpp
   src/initialization/evaluation.cpp
 )
@@ -60,6 +61,7 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_init_gtest(test_init_alignment test/initialization/test_visual_inertial_alignment.cpp)
   td_vio_init_gtest(test_init_time_offset test/initialization/test_time_offset_search.cpp)
   td_vio_init_gtest(test_init_refinement test/initialization/test_visual_inertial_refinement.cpp)
+  td_vio_init_gtest(test_init_static_start test/initialization/test_static_start.cpp)
   td_vio_init_gtest(test_init_initializer test/initialization/test_initializer.cpp)
   td_vio_sim_dataset(ci_v1_03_rs30_td60)
   add_dependencies(test_init_initializer td_vio_sim_ci_v1_03_rs30_td60)

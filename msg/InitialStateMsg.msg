@@ -18,3 +18,4 @@ float64[] p_w_f          # x y z per landmark, world frame
 float64[9] R_b_c         # camera to body rotation used, row-major
 float64[3] p_b_c         # camera position in the body frame
 float64 scale            # metric scale applied to the visual reconstruction
+bool at_rest            # the window stood still: no landmarks yet, velocity held at zero while the images stay still

@@ -5,6 +5,7 @@
 #include "td_vio/estimator/parameter_blocks.h"
 #include "td_vio/estimator/prior_factors.h"
 #include "td_vio/estimator/time_offset_factor.h"
+#include "td_vio/frontend/feature_motion.h"
 #include "td_vio/math/so3.h"
 
 #include <ceres/ceres.h>
@@ -84,6 +85,7 @@ struct Estimator::Frame {
   double stamp = 0.0;
   bool keyframe = false;  // decided on arrival (parallax, tracked count)
   bool promoted = false;  // left the recent zone as a keyframe
+  bool still = false;     // at rest: velocity held at zero
   double x[kFrameSize];  // p, q, v, td
   double b[kBiasSize];   // ba, bg
   double* sx = x;        // where the solver keeps x and b during a solve
@@ -125,6 +127,7 @@ void Estimator::reset(const std::string& why) {
   prior_.reset();
   rejected_ids_.clear();
   few_landmarks_since_ = std::numeric_limits<double>::infinity();
+  holding_still_ = false;
   initialized_ = false;
   failure_ = why;
   Eigen::Map<Vector3d>{extrinsic_} = opt_.p_b_c;
@@ -214,7 +217,9 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     const bool recent = k + opt_.num_recent >= window_.size();
     window_[k]->keyframe = true;
     window_[k]->promoted = !recent;
+    window_[k]->still = init.at_rest;
   }
+  holding_still_ = init.at_rest;
   Eigen::Map<Vector3d>{extrinsic_} = init.p_b_c;
   Eigen::Map<Quaterniond>{extrinsic_ + 3} = Quaterniond(init.R_b_c).normalized();
   for (const auto& [id, p] : init.p_w_f) {
@@ -383,6 +388,8 @@ void Estimator::solve(EstimatorOutput* out) {
     if (opt_.estimate_td)
       problem.AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->sx, b->sx);
   }
+  for (auto& f : window_)
+    if (f->still) problem.AddResidualBlock(new ZeroVelocityPrior(opt_.zero_velocity_sigma), nullptr, f->sx);
   const double w = opt_.focal / 1.5;
   std::map<int, double*> landmark_at;  // used landmarks' copies in the buffer
   for (int id : used) landmark_at.emplace_hint(landmark_at.end(), id, at(landmarks_.at(id).p_w_f));
@@ -481,6 +488,47 @@ void Estimator::rejectOutliers() {
     landmarks_.erase(id);
     for (auto& f : window_) f->obs.erase(id);
   }
+}
+
+bool Estimator::newestPauses() const {
+  const Frame& n = *window_.back();
+  const Frame* r = nullptr;
+  for (auto it = window_.rbegin(); it != window_.rend(); ++it)
+    if ((*it)->stamp <= n.stamp - opt_.still_baseline) {
+      r = it->get();
+      break;
+    }
+  if (!r) return false;
+  const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
+  const Matrix3d R_n_r = ((n.prop->state.q_w_b * q_b_c).conjugate() * (r->prop->state.q_w_b * q_b_c)).toRotationMatrix();
+  std::vector<double> moved;
+  for (const auto& [id, xy] : n.obs) {
+    auto o = r->obs.find(id);
+    if (o == r->obs.end()) continue;
+    const Vector3d p = R_n_r * Vector3d(o->second.x(), o->second.y(), 1.0);
+    if (p.z() <= 0.0) continue;
+    moved.push_back((p.head<2>() / p.z() - xy).norm() * opt_.focal);
+  }
+  if (static_cast<int>(moved.size()) < opt_.min_still_features) return false;
+  std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
+  if (moved[moved.size() / 2] > opt_.max_pause_motion_px) return false;
+  // The IMU must agree: the lever arm of a pan moves the camera too, and so
+  // does the slow start of a walk; only the second makes the accelerometer,
+  // gravity and bias taken out, integrate to a velocity.
+  const NavState x = stateOf(*r);
+  Quaterniond q = x.q_w_b;
+  Vector3d v = Vector3d::Zero();
+  double worst = 0.0;
+  const std::vector<ImuSample> s = imu_.between(r->stamp, n.stamp);
+  for (size_t i = 1; i < s.size(); ++i) {
+    const double dt = s[i].t - s[i - 1].t;
+    const Quaterniond q1 = (q * math::expQuat(0.5 * (s[i - 1].gyr + s[i].gyr) * dt - x.bg * dt)).normalized();
+    const Vector3d a = 0.5 * (q * (s[i - 1].acc - x.ba) + q1 * (s[i].acc - x.ba));
+    v += (a - g_w_) * dt;
+    q = q1;
+    worst = std::max(worst, v.norm());
+  }
+  return worst <= opt_.max_pause_velocity;
 }
 
 bool Estimator::inPrior(const Landmark& l) const { return prior_ && prior_->involves(l.p_w_f); }
@@ -591,6 +639,8 @@ void Estimator::marginalizeOldest() {
     Frame* f1 = window_[1].get();
     m->addFactor(std::make_unique<FrameTdPrior>(f1->td(), opt_.td_anchor_sigma), nullptr, {f1->x}, {});
   }
+  if (f0->still)
+    m->addFactor(std::make_unique<ZeroVelocityPrior>(opt_.zero_velocity_sigma), nullptr, {f0->x}, {f0->x});
   if (opt_.prior_landmarks > 0 && window_.size() > 1) {
     std::map<int, int> later;  // observations after the oldest frame
     for (size_t k = 1; k < window_.size(); ++k)
@@ -737,6 +787,12 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   f->pre_in = pre;
   f->imu_in = std::move(readings);
   if (!buildCache(f.get())) return false;
+  if (holding_still_) {
+    int common = 0;
+    const double moved = medianFeatureMotionPx(window_.front()->obs, f->obs, opt_.focal, &common);
+    f->still = common >= opt_.min_still_features && moved <= opt_.max_still_motion_px;
+    holding_still_ = f->still;
+  }
 
   // Keyframe if it moved the image enough since the last keyframe, or tracking thinned out.
   const Frame* last_kf = nullptr;
@@ -777,6 +833,7 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
     return true;
   }
   fillOutput(o);
+  if (!window_.back()->still) window_.back()->still = newestPauses();
   // Rejected tracks are remembered while the tracker still follows them.
   {
     const std::set<int> tracked(t.ids.begin(), t.ids.end());
@@ -797,6 +854,7 @@ std::vector<WindowFrameState> Estimator::window() const {
     w.td = f->td();
     w.state = stateOf(*f);
     w.keyframe = f->keyframe;
+    w.at_rest = f->still;
     w.t_corrected = f->prop->state.t;
     w.p_w_b_corrected = f->prop->state.p_w_b;
     w.q_w_b_corrected = f->prop->state.q_w_b;

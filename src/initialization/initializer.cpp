@@ -48,6 +48,7 @@ InitializerOptions InitializerOptions::load(const std::string& yaml_path) {
   o.rolling_shutter = imu.rolling_shutter;
   o.rolling_shutter_tr = imu.rolling_shutter_tr;
   if (o.rolling_shutter) o.image_height = y.number("image_height");
+  o.static_start.enabled = y.integer("static_start", 1) != 0;
   return o;
 }
 
@@ -83,6 +84,17 @@ void Initializer::addFrame(const TrackedFrame& frame) {
 
 bool Initializer::tryInitialize(InitialState* out, std::string* why_not, InitializerDiagnostics* diag) {
   if (diag) *diag = InitializerDiagnostics();
+  // Standing still: the state is known without parallax (and the SfM could
+  // not find any). Cheap, so tried on every frame.
+  const StaticStartCheck rest = checkStaticStart(window_, imu_, opt_.td_initial, opt_.sfm.focal, opt_.static_start);
+  if (rest.still) {
+    if (diag) diag->rest = rest;
+    *out = staticInitialState(window_, rest, opt_.td_initial, opt_.td_sigma_unobserved, opt_.g_norm, opt_.R_b_c,
+                              opt_.p_b_c);
+    if (diag) diag->stage = "done";
+    last_why_not_.clear();
+    return true;
+  }
   // A refused window is tried again only after min_attempt_interval of data;
   // until then the last attempt's reason stands.
   if (windowFull() && !last_why_not_.empty() &&
@@ -100,6 +112,8 @@ bool Initializer::tryInitialize(InitialState* out, std::string* why_not, Initial
     why = std::string("initialisation attempt failed: ") + e.what();
   }
   if (diag) diag->attempted = windowFull();
+  if (diag) diag->rest = rest;
+  if (!ok && !windowFull() && opt_.static_start.enabled) why += "; not at rest: " + rest.why_not;
   if (windowFull()) {
     last_attempt_stamp_ = window_.back().stamp;
     last_why_not_ = ok ? "" : why;

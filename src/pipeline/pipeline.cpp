@@ -117,14 +117,14 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
         *fed_frames = f.stamp;
         added = true;
       }
-    if (!init->windowFull()) {
-      *why = "collecting frames (" + std::to_string(init->windowSize()) + "/" + std::to_string(o.window_size) + ")";
-      return false;
-    }
     if (!added) {  // nothing new to try: the last attempt's reason stands
-      *why = init->lastRefusal().empty() ? "waiting for IMU past the newest frame" : init->lastRefusal();
+      if (!init->windowFull())
+        *why = "collecting frames (" + std::to_string(init->windowSize()) + "/" + std::to_string(o.window_size) + ")";
+      else
+        *why = init->lastRefusal().empty() ? "waiting for IMU past the newest frame" : init->lastRefusal();
       return false;
     }
+    // Also before the window is full: a start from rest needs no full window.
     if (init->tryInitialize(out, why)) {
       init->reset();
       return true;

@@ -58,6 +58,7 @@ InitialStateMsg::Ptr toInitialStateMsg(const InitialState& s, const std_msgs::He
     put3(&m->p_w_f, kv.second);
   }
   m->scale = s.scale;
+  m->at_rest = s.at_rest;
   return m;
 }
 
@@ -76,6 +77,7 @@ InitialState fromInitialStateMsg(const InitialStateMsg& m) {
   InitialState s;
   s.td = m.td;
   s.td_sigma = m.td_sigma;
+  s.at_rest = m.at_rest;
   s.stamps = m.stamps;
   s.states.resize(n);
   for (size_t k = 0; k < n; ++k) {

@@ -100,7 +100,7 @@ class InitializerNodelet : public nodelet::Nodelet {
            init_->imu().back().t >= waiting_.front()->header.stamp.toSec() + margin) {
       init_->addFrame(ros_adapter::fromFeatureFrame(*waiting_.front()));
       waiting_.pop_front();
-      if (init_->windowFull()) attempt();
+      attempt();  // a start from rest needs no full window
     }
     // Frames the IMU never reaches (IMU stopped) are not kept without bound.
     while (waiting_.size() > 200) waiting_.pop_front();
@@ -122,6 +122,11 @@ class InitializerNodelet : public nodelet::Nodelet {
     h.frame_id = "world";
     state_pub_.publish(InitialStateMsg::ConstPtr(ros_adapter::toInitialStateMsg(st, h)));
     done_ = true;
+    if (st.at_rest) {
+      NODELET_INFO("initialised at rest at %.3f: %zu still frames over %.2f s, td %+.1f ms (sigma %.0f ms)",
+                   st.stamps.back(), st.stamps.size(), d.rest.span, 1e3 * st.td, 1e3 * st.td_sigma);
+      return;
+    }
     NODELET_INFO("initialised at %.3f: td %+.1f ms, scale %.3f, |v| %.2f m/s, %zu landmarks (%.1f ms)",
                  st.stamps.back(), 1e3 * st.td, st.scale, st.states.back().v_w_b.norm(), st.p_w_f.size(),
                  d.ms_total);

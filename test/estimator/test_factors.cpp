@@ -211,6 +211,20 @@ TEST(AccBiasPrior, JacobianAndWeight) {
   EXPECT_NEAR(r[2], 0.0, 1e-12);
 }
 
+TEST(ZeroVelocityPrior, JacobianAndWeight) {
+  ZeroVelocityPrior f(0.01);
+  const auto x = poseVelBlock(Vector3d(1, 2, 3), Quaterniond(0.9, 0.1, -0.3, 0.2).normalized(),
+                              Vector3d(0.02, -0.01, 0.005), 0.03);
+  std::string report;
+  EXPECT_LT(jacobianError(f, {x}, &report), 1e-9) << report;
+  double r[3];
+  const double* p[1] = {x.data()};
+  f.Evaluate(p, r, nullptr);
+  EXPECT_NEAR(r[0], 2.0, 1e-12);
+  EXPECT_NEAR(r[1], -1.0, 1e-12);
+  EXPECT_NEAR(r[2], 0.5, 1e-12);
+}
+
 // At its own linearisation point and away from it (position, and a rotation
 // of about 30 deg, where the yaw row's Jr^-1 matters).
 TEST(FrameGaugePrior, JacobiansMatchCentralDifferences) {

@@ -1,7 +1,8 @@
 // The whole initialiser on simulated images through the real FeatureTracker:
 // every offset of the table, the InitialState timing contract (states
-// at t_k, camera at t_k + td by IMU propagation), the stationary start of
-// EuRoC V1_01, a rolling shutter, refusals and reset.
+// at t_k, camera at t_k + td by IMU propagation), the start from rest during
+// the stationary start of EuRoC V1_01 (and the wait through it without it),
+// a rolling shutter, refusals and reset.
 #include "init_test_data.h"
 
 #include "td_vio/imu/propagation_cache.h"
@@ -10,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 
 using namespace td_vio;
 using Eigen::Quaterniond;
@@ -101,11 +103,74 @@ TEST(Initializer, StatesAtImuTimesReprojectWithTheOffset) {
   EXPECT_GT(median(err_none), 5.0 * median(err_td));
 }
 
+namespace {
+
+double takeOffTime(const InitRecording& rec) {  // the first time the true speed exceeds 0.1 m/s
+  for (const auto& g : rec.gt)
+    if (g.x.v_w_b.norm() > 0.1) return g.t;
+  return NAN;
+}
+
+}  // namespace
+
 // V1_01 stands still for ~3 s of this clip, then takes off: the initialiser
-// refuses (no parallax) and initialises once the MAV flies.
-TEST(Initializer, WaitsThroughTheStationaryStartOfV1_01) {
+// starts from rest as soon as 0.4 s of frames and IMU stand still, with the
+// state a still sensor gives (gravity, gyroscope bias, zero velocity).
+TEST(Initializer, StartsFromRestBeforeTheTakeOffOfV1_01) {
   const InitRecording rec = loadSimulatorRun(init_test::simDir("init_v1_01_takeoff"));
   const InitializerOptions opt = InitializerOptions::load(rec.config);
+  ASSERT_TRUE(opt.static_start.enabled);
+  Initializer init(opt);
+  size_t i = 0;
+  InitialState st;
+  InitializerDiagnostics d;
+  double t_done = NAN;
+  std::string why;
+  for (const auto& f : rec.frames) {
+    while (i < rec.imu.size() && rec.imu[i].t <= f.stamp + 0.3) init.addImu(rec.imu[i++]);
+    init.addFrame(f);
+    if (init.tryInitialize(&st, &why, &d)) {
+      t_done = f.stamp;
+      break;
+    }
+  }
+  ASSERT_TRUE(std::isfinite(t_done)) << why;
+  const double t0 = rec.frames.front().stamp;
+  std::printf("take-off at %.2f s of the clip, started from rest at %.2f s (%zu frames over %.2f s, "
+              "features moved %.2f px, IMU velocity %.4f m/s, angle %.4f rad)\n",
+              takeOffTime(rec) - t0, t_done - t0, st.stamps.size(), d.rest.span, d.rest.motion_px,
+              d.rest.velocity_excursion, d.rest.angle_excursion);
+  EXPECT_TRUE(st.at_rest);
+  // The first three frames the initialiser keeps (>= 0.2 s apart) span the 0.4 s.
+  EXPECT_LT(t_done - t0, 1.0);
+  EXPECT_LT(t_done, takeOffTime(rec) - 1.0);
+  EXPECT_GE(d.rest.span, opt.static_start.min_span - 1e-3);
+  EXPECT_TRUE(st.p_w_f.empty());
+  ASSERT_GE(st.states.size(), 3u);
+  ASSERT_EQ(st.states.size(), st.stamps.size());
+  EXPECT_DOUBLE_EQ(st.td, opt.td_initial);
+  EXPECT_DOUBLE_EQ(st.td_sigma, opt.td_sigma_unobserved);  // a still sensor says nothing about the offset
+  for (size_t k = 0; k < st.states.size(); ++k) {
+    const NavState& x = st.states[k];
+    const NavState g = groundTruthAt(rec.gt, st.stamps[k]);
+    EXPECT_LT(x.p_w_b.norm(), 1e-12);
+    EXPECT_LT(x.v_w_b.norm(), 1e-12);
+    // Gravity in the body frame against the truth; the simulated turn-on
+    // accelerometer bias tilts it by up to |ba| / g (0.1 / 9.81 = 0.6 deg).
+    const Vector3d up_est = x.q_w_b.conjugate() * Vector3d::UnitZ();
+    const Vector3d up_true = g.q_w_b.conjugate() * Vector3d::UnitZ();
+    EXPECT_LT(std::acos(std::min(1.0, up_est.dot(up_true))) * 180.0 / M_PI, 1.0);
+    // Gyroscope bias: the mean rate of a still gyro (0.4 s of 200 Hz noise).
+    EXPECT_LT((x.bg - g.bg).norm(), 3e-3);
+  }
+}
+
+// With the start from rest off, the initialiser waits through the stand
+// (no parallax) and initialises once the MAV flies.
+TEST(Initializer, WithoutStaticStartWaitsThroughTheStationaryStartOfV1_01) {
+  const InitRecording rec = loadSimulatorRun(init_test::simDir("init_v1_01_takeoff"));
+  InitializerOptions opt = InitializerOptions::load(rec.config);
+  opt.static_start.enabled = false;
   Initializer init(opt);
   size_t i = 0;
   int refusals = 0;
@@ -129,16 +194,10 @@ TEST(Initializer, WaitsThroughTheStationaryStartOfV1_01) {
   }
   ASSERT_TRUE(done) << why;
   EXPECT_GT(refusals, 5);
-  // Take-off: the first time the true speed exceeds 0.1 m/s.
-  double t_motion = 0.0;
-  for (const auto& g : rec.gt)
-    if (g.x.v_w_b.norm() > 0.1) {
-      t_motion = g.t;
-      break;
-    }
   std::printf("take-off at %.2f s of the clip, initialised at %.2f s after %d refusals\n",
-              t_motion - rec.frames.front().stamp, t_done - rec.frames.front().stamp, refusals);
-  EXPECT_GT(t_done, t_motion);
+              takeOffTime(rec) - rec.frames.front().stamp, t_done - rec.frames.front().stamp, refusals);
+  EXPECT_FALSE(st.at_rest);
+  EXPECT_GT(t_done, takeOffTime(rec));
   const InitError e = evaluateInitialState(st, rec.gt, rec.td_true);
   EXPECT_TRUE(initSucceeded(e, rec.td_true))
       << "scale " << e.scale << " gravity " << e.gravity_deg << " v " << e.velocity << " td " << e.td;

@@ -1,8 +1,8 @@
 """td_vio_run from the initialiser on the unkind benches, as a user runs it: a
 handheld recording (consumer IMU with duplicate and reordered stamps, 640x360
 pinhole, irregular 20 Hz frames, plain room, -45 ms) and a flight with the
-RECORDED EuRoC IMU (V1_02, +60 ms). Each run must start soon after the first
-motion, cover the rest without a reset, and keep ATE and td near their
+RECORDED EuRoC IMU (V1_02, +60 ms). Each run must start from rest before the
+first motion, cover the rest without a reset, and keep ATE and td near their
 measured values. A start that is off (5 % scale, 1 deg tilt, td 40 ms beyond
 the truth) must converge in the window within 10 s.
 
@@ -97,26 +97,25 @@ def assert_start(summary, info, bounds):
     assert summary["ate_m"] < bounds["ate_m"], summary["ate_m"]
 
 
-# Measured (deterministic runs, seed 0 of each bench): handheld first estimate
-# 0.83 s after the first motion, coverage 0.878, ATE 0.0178 m, td RMS after
-# 5 s 4.45 ms; recorded-IMU flight 1.17 s, 0.865, 0.0430 m, 3.51 ms. Bounds:
-# the delay plus one initialiser attempt interval and a frame (0.25 s: a
-# regression that costs one more attempt fails), coverage 0.015 below (0.3 s
-# of the 20 s clip), ATE and td RMS 25 % above (a deterministic run; 25 %
-# leaves room for compiler and platform differences, and an estimator that
-# is 1.5x worse fails).
-HANDHELD = dict(delay_s=1.08, coverage=0.863, ate_m=0.0223, td_ms=5.6)
-REAL_IMU = dict(delay_s=1.42, coverage=0.850, ate_m=0.054, td_ms=4.4)
+# Measured (deterministic runs, seed 0 of each bench): both benches stand
+# still at first and start from rest, the handheld first estimate 1.10 s
+# before the first motion, coverage 0.975, ATE 0.0151 m, td RMS after 5 s
+# 4.08 ms; recorded-IMU flight 1.03 s before take-off, 0.975, 0.0401 m,
+# 3.35 ms. Bounds: the delay plus 0.25 s (one initialiser attempt interval
+# and a frame: a start that waits for the first motion fails), coverage
+# 0.015 below (0.3 s of the 20 s clip), ATE and td RMS 25 % above (a
+# deterministic run; 25 % leaves room for compiler and platform differences,
+# and an estimator that is 1.5x worse fails).
+HANDHELD = dict(delay_s=-0.85, coverage=0.960, ate_m=0.0189, td_ms=5.1)
+REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.050, td_ms=4.2)
 # From the perturbed start (5 % scale, 1 deg tilt, td 40 ms beyond the truth),
-# measured after 10 s: handheld scale error 3.5 %, largest td error 9.2 ms;
-# recorded-IMU flight 1.6 %, 8.4 ms (the unperturbed runs: 2.4 % / 9.6 ms and
-# 0.3 % / 7.3 ms, so the start's error is gone and what is left is the
-# bench's). Bounds 25 % above.
-CONVERGED = {"ci_handheld": dict(scale=0.044, td_ms=11.6), "ci_real_imu_v1_02_tdp060": dict(scale=0.020, td_ms=10.5)}
+# measured after 10 s: handheld scale error 1.8 %, largest td error 9.8 ms;
+# recorded-IMU flight 1.6 %, 8.4 ms. Bounds 25 % above.
+CONVERGED = {"ci_handheld": dict(scale=0.0225, td_ms=12.3), "ci_real_imu_v1_02_tdp060": dict(scale=0.020, td_ms=10.4)}
 
 
 @pytest.mark.parametrize("bench, bounds", [("ci_handheld", HANDHELD), ("ci_real_imu_v1_02_tdp060", REAL_IMU)])
-def test_starts_soon_after_the_first_motion(benches, tmp_path, bench, bounds):
+def test_starts_from_rest_and_tracks(benches, tmp_path, bench, bounds):
     data = benches[bench]
     summary, info, _ = run(data, tmp_path / "run")
     assert_start(summary, info, bounds)

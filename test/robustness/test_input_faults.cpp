@@ -363,11 +363,19 @@ TEST(InputFaults, TimeOffsetBeyondTheSearchRange) {
   // default. The best offset lands on the edge of the range, which the
   // initialiser reports and widens (to +-400 ms) instead of clipping; it then
   // initialises with the right offset and the estimate is as good as at 60 ms.
+  // The flight stands still at first: the start from rest (which has no
+  // search) is off here.
+  auto searchOnly = [](Pipeline* p) {
+    InitializerOptions io = InitializerOptions::load(kFlight + "/vins_config.yaml");
+    io.sfm.max_ba_seconds = 1e6;
+    io.static_start.enabled = false;
+    p->setInitializer(visualInertialInitializer(io));
+  };
   for (double shift : {0.250, -0.350}) {
     std::vector<Event> ev = cleanEvents();
     for (Event& e : ev)
       if (!e.is_imu) e.stamp -= shift;
-    const Result r = run(ev);
+    const Result r = run(ev, searchOnly);
     print(shift > 0 ? "td 310 ms" : "td -290 ms", r);
     EXPECT_TRUE(said(r, "time offset beyond the +-200 ms search range")) << shift;
     EXPECT_EQ(r.stats.resets, 0);
@@ -376,5 +384,23 @@ TEST(InputFaults, TimeOffsetBeyondTheSearchRange) {
     EXPECT_EQ(tdMisses(r, shift, 10.0, &checked), 0) << shift;
     EXPECT_GT(checked, 60);
     EXPECT_LT(ate(r.outputs), kMaxAte) << shift;
+  }
+}
+
+// The same offsets from a start at rest, which hands over the YAML's td (0)
+// with a 50 ms prior: the window finds -290 ms on its own once the MAV
+// moves; +310 ms fails the first motion (the landmarks do not fit) and,
+// after that one reset, the offset search finds it.
+TEST(InputFaults, TimeOffsetBeyondTheSearchRangeFromRest) {
+  for (double shift : {0.250, -0.350}) {
+    std::vector<Event> ev = cleanEvents();
+    for (Event& e : ev)
+      if (!e.is_imu) e.stamp -= shift;
+    const Result r = run(ev);
+    print(shift > 0 ? "td 310 ms from rest" : "td -290 ms from rest", r);
+    EXPECT_LE(r.stats.resets, shift > 0 ? 1 : 0) << shift;
+    ASSERT_GT(r.last_segment.size(), 100u) << shift;
+    EXPECT_NEAR(r.last_segment.back().td, 0.06 + shift, 0.005) << shift;
+    EXPECT_LT(ate(r.last_segment), kMaxAte) << shift;
   }
 }

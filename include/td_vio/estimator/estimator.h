@@ -63,6 +63,22 @@ struct EstimatorOptions {
   // Prior on the first window's accelerometer bias around the initialiser's
   // (0: none); YAML key acc_bias_prior_sigma.
   double acc_bias_prior_sigma = 0.2;  // [m/s^2]
+  // Zero-velocity factors (zero_velocity_sigma) on frames at rest. Started
+  // from rest (InitialState::at_rest): every frame whose features moved at
+  // most max_still_motion_px (median, virtual focal) from the first window
+  // frame's, until the first frame that moves. Later, a pause or a pan about
+  // the IMU: a frame whose features, with the rotation from the window frame
+  // still_baseline earlier taken out, moved at most max_pause_motion_px
+  // (no translation to triangulate from, and the IMU alone would drift),
+  // when the IMU over that span, rotated into the world with the window's
+  // biases and gravity taken out, integrates to at most max_pause_velocity.
+  // Both need min_still_features common features.
+  double max_still_motion_px = 1.0;
+  double max_pause_motion_px = 1.0;
+  double max_pause_velocity = 0.01;   // [m/s]
+  double still_baseline = 0.3;        // [s]
+  int min_still_features = 10;
+  double zero_velocity_sigma = 0.01;  // [m/s]
   bool gauge_prior = true;  // hold the first frame's position and yaw (1 mm, 1 mrad) at initialisation
 
   // VINS-Mono keys (estimate_td, td, rolling_shutter(_tr), estimate_extrinsic,
@@ -98,6 +114,7 @@ struct WindowFrameState {
   double td = 0.0;
   NavState state;  // at IMU time stamp
   bool keyframe = false;
+  bool at_rest = false;      // held at zero velocity (a start from rest, a pause)
   double t_corrected = 0.0;  // stamp + td: where the image was taken
   Eigen::Vector3d p_w_b_corrected = Eigen::Vector3d::Zero();
   Eigen::Quaterniond q_w_b_corrected = Eigen::Quaterniond::Identity();
@@ -157,6 +174,8 @@ class Estimator {
   void triangulate();
   void solve(EstimatorOutput* out);
   void rejectOutliers();
+  // After a solve: whether the newest frame pauses (see max_pause_motion_px).
+  bool newestPauses() const;
   std::string checkFailure(const NavState& before) const;
   void slideWindow(double* marg_ms);
   void marginalizeOldest();
@@ -189,6 +208,7 @@ class Estimator {
   // the newest frame tracks three times as many features (infinity: not so).
   double few_landmarks_since_ = std::numeric_limits<double>::infinity();
   std::vector<std::pair<int, Eigen::Vector3d>> retired_;
+  bool holding_still_ = false;  // started at rest, no frame has moved yet
 };
 
 }  // namespace td_vio

@@ -1,7 +1,8 @@
 #pragma once
 // Priors on one frame block [p, q, v, td] (parameter_blocks.h) that seed or
-// extend the marginalisation prior: the time offset of a frame, and the gauge
-// of visual-inertial odometry (position and yaw) at the first window frame.
+// extend the marginalisation prior: the time offset of a frame, the
+// accelerometer bias, a velocity of zero at rest, and the gauge of
+// visual-inertial odometry (position and yaw) at the first window frame.
 
 #include "td_vio/estimator/parameter_blocks.h"
 #include "td_vio/math/so3.h"
@@ -47,6 +48,25 @@ class AccBiasPrior : public ceres::SizedCostFunction<3, kBiasSize> {
 
  private:
   Eigen::Vector3d ba0_;
+  double w_;
+};
+
+// v / sigma on the velocity of a frame block: the body at rest (the images
+// stand still), which the IMU alone cannot tell from a slow drift.
+class ZeroVelocityPrior : public ceres::SizedCostFunction<3, kFrameSize> {
+ public:
+  explicit ZeroVelocityPrior(double sigma) : w_(1.0 / sigma) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    Eigen::Map<Eigen::Vector3d>{r} = w_ * Eigen::Vector3d(p[0] + kFrameV);
+    if (J && J[0]) {
+      Eigen::Map<Eigen::Matrix<double, 3, kFrameSize, Eigen::RowMajor>> Jm(J[0]);
+      Jm.setZero();
+      Jm.block<3, 3>(0, kFrameV) = w_ * Eigen::Matrix3d::Identity();
+    }
+    return true;
+  }
+
+ private:
   double w_;
 };
 

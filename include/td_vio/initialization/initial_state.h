@@ -33,6 +33,9 @@ struct InitialState {
   Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();
   Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
   double scale = 1.0;  // metric scale applied to the visual reconstruction
+  // The window stood still (static_start.h): no landmarks yet; the estimator
+  // holds the velocity at zero while the images stay still.
+  bool at_rest = false;
 };
 
 }  // namespace td_vio

@@ -4,6 +4,7 @@
 // rotations, the gyroscope bias, the uncertainty-aware visual-inertial
 // alignment and a short visual-inertial bundle adjustment of the window;
 // hands an InitialState with its time-offset uncertainty to the estimator.
+// A sensor standing still starts at once from rest instead (static_start.h).
 // It refuses (with the reason, retrying on later frames) only what the
 // estimator could not start from: no SfM, a non-positive scale, |g| far from
 // g_norm, a window that does not fit the images. An uncertain offset or
@@ -14,6 +15,7 @@
 #include "td_vio/imu/imu_buffer.h"
 #include "td_vio/initialization/initial_state.h"
 #include "td_vio/initialization/sfm.h"
+#include "td_vio/initialization/static_start.h"
 #include "td_vio/initialization/time_offset_search.h"
 #include "td_vio/initialization/visual_inertial_alignment.h"
 #include "td_vio/initialization/visual_inertial_refinement.h"
@@ -42,6 +44,9 @@ struct InitializerOptions {
   // cost while waiting, deterministically. VINS-Mono retries every 0.1 s.
   double min_attempt_interval = 0.2;   // [s]
   SfmOptions sfm;                      // min_parallax_px (30 px), min_correspondences, ...
+  // Before the SfM window is full or has parallax: a start from rest when
+  // the newest frames and the IMU stand still (static_start.h).
+  StaticStartOptions static_start;
   bool enable_td_search = true;
   TimeOffsetOptions td_search;         // range +-0.2 s, coarse step, refinement
   // An offset on the edge of the search range may lie beyond it: the range
@@ -100,6 +105,7 @@ struct InitializerDiagnostics {
   TimeOffsetResult td;
   AlignmentResult alignment;
   RefinementResult refinement;
+  StaticStartCheck rest;        // the start-from-rest check of this call
   double acc_excitation = 0.0;  // std of the per-interval mean specific force [m/s^2]
   bool refinement_used = false;  // false: the refinement failed or did not fit, the aligned window was handed over
   double td_used = 0.0, td_sigma_used = 0.0;  // the offset handed over and its prior sigma [s]
