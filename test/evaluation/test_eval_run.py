@@ -48,7 +48,13 @@ def test_evaluate_agrees_with_the_runner(sim_run, tmp_path):
     assert res["scale"] == pytest.approx(1.0, abs=0.05)
     assert res["td"]["rmse_ms"] < 5.0 and res["td"]["mean_ms"] == pytest.approx(60.0, abs=3.0)
     assert res["timing"]["frame_p50_ms"] > 0
-    assert res["run"]["time_to_first_estimate_s"] > 4.2 and res["run"]["coverage"] > 0.4 and res["run"]["resets"] == 0
+    # the runner's own summary, carried over: this flight (V1_01) stands on the ground at first
+    # and starts from rest 0.5 s after the first image (coverage 0.95 of the 10 s)
+    summary = json.loads((sim_run["out"] / "summary.json").read_text())
+    assert res["run"]["time_to_first_estimate_s"] == pytest.approx(summary["time_to_first_estimate_s"], abs=1e-6)
+    assert res["run"]["time_to_first_estimate_s"] < 0.75
+    assert res["run"]["coverage"] == pytest.approx(summary["coverage"], abs=1e-6) and res["run"]["coverage"] > 0.93
+    assert res["run"]["resets"] == 0
     for name in ("top_view", "error", "td", "biases"):
         png = tmp_path / f"{name}.png"
         assert png.stat().st_size > 10000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -94,9 +100,15 @@ def test_benchmark_end_to_end(sim_run, tmp_path):
     assert baseline["cpu_s"] == "" and baseline["td_rmse_ms"] == "" and baseline["coverage"] == ""
     # td_vio's own rows: plausible accuracy and every resource column filled
     assert float(sim["ate_se3_m"]) < 0.05 and abs(float(sim["td_mean_ms"]) - 60.0) < 3.0
-    # the 10 s clip takes off at 4.2 s; td_vio's first estimate follows within a second
-    assert 4.2 < float(sim["first_estimate_s"]) < 5.5 and 0.4 < float(sim["coverage"]) < 0.6
-    assert float(april["ate_se3_m"]) < 0.3 and abs(float(april["td_mean_ms"]) - 60.0) < 5.0
+    # the 10 s clip takes off at 4.2 s; td_vio starts from rest on the ground, 0.5 s after the first image
+    assert float(sim["first_estimate_s"]) < 0.75 and float(sim["coverage"]) > 0.93
+    # The default path on the real april bag (initialiser start), measured: ATE 0.0131 m, td mean
+    # 59.4 ms, first estimate 2.50 s, coverage 0.948 (a deterministic run). Bounds: ATE 25 % above,
+    # td within 3 ms, the start one initialiser attempt (0.2 s) and a frame later, coverage 0.015 below.
+    print("april_c+60 from the initialiser: ATE %s m, td mean %s ms, first estimate %s s, coverage %s" % (
+        april["ate_se3_m"], april["td_mean_ms"], april["first_estimate_s"], april["coverage"]))
+    assert float(april["ate_se3_m"]) < 0.0164 and abs(float(april["td_mean_ms"]) - 60.0) < 3.0
+    assert float(april["first_estimate_s"]) < 2.75 and float(april["coverage"]) > 0.933
     assert float(april["scale"]) == pytest.approx(1.0, abs=0.2)
     for r in (sim, april):
         assert float(r["cpu_s"]) > 0.5 and 20 < float(r["peak_rss_mb"]) < 4000
