@@ -72,6 +72,9 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
   o.gauge_prior = y.integer("gauge_prior", o.gauge_prior ? 1 : 0) != 0;
   o.acc_bias_prior_sigma = y.number("acc_bias_prior_sigma", o.acc_bias_prior_sigma);
+  o.td_anchor_sigma = y.number("td_anchor_sigma", o.td_anchor_sigma);
+  if (!(o.td_anchor_sigma >= 0.0) || !std::isfinite(o.td_anchor_sigma))
+    throw ConfigError(yaml_path + ": key 'td_anchor_sigma' must be a finite number >= 0 (0: no anchor)");
   if (o.num_keyframes < 2 || o.num_recent < 1)
     throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
   if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
@@ -635,7 +638,7 @@ void Estimator::marginalizeOldest() {
   // as a prior of td_anchor_sigma on the next frame's td: without it only the
   // window's own images hold the offset, and a featureless gap lets the
   // whole window's td drift together.
-  if (opt_.estimate_td && window_.size() > 1) {
+  if (opt_.estimate_td && opt_.td_anchor_sigma > 0.0 && window_.size() > 1) {
     Frame* f1 = window_[1].get();
     m->addFactor(std::make_unique<FrameTdPrior>(f1->td(), opt_.td_anchor_sigma), nullptr, {f1->x}, {});
   }
