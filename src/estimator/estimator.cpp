@@ -163,6 +163,8 @@ NavState Estimator::stateOf(const Frame& f) const {
   return x;
 }
 
+double imuHalfSpanAroundFrame(double td) { return std::min(0.35, std::max(0.1, std::abs(td) + 0.08)); }
+
 std::unique_ptr<Estimator::Frame> Estimator::makeFrame(const TrackedFrame& t, const NavState& x, double td) {
   auto f = std::make_unique<Frame>();
   f->stamp = t.stamp;
@@ -185,7 +187,7 @@ std::unique_ptr<Estimator::Frame> Estimator::makeFrame(const TrackedFrame& t, co
 
 bool Estimator::buildCache(Frame* f) {
   // Readings around t_k wide enough for the offset and its changes in a solve.
-  const double half_span = std::min(0.35, std::max(0.1, std::abs(f->td()) + 0.08));
+  const double half_span = imuHalfSpanAroundFrame(f->td());
   if (imu_.empty() || imu_.front().t > f->stamp - half_span || imu_.back().t < f->stamp + half_span) return false;
   const NavState x = stateOf(*f);
   f->prop->cache = std::make_shared<PropagationCache>(f->stamp, imu_.around(f->stamp, half_span), x.ba, x.bg);
@@ -772,7 +774,7 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   Frame* last = window_.back().get();
   if (!(t.stamp > last->stamp)) return true;  // old or repeated frame: nothing to do
   const double td = last->td();
-  const double half_span = std::min(0.35, std::max(0.1, std::abs(td) + 0.08));
+  const double half_span = imuHalfSpanAroundFrame(td);
   if (imu_.empty() || imu_.back().t < t.stamp + half_span) return false;
 
   // Predict the new state from the last one through the IMU.

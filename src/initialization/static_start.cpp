@@ -1,5 +1,6 @@
 #include "td_vio/initialization/static_start.h"
 
+#include "td_vio/estimator/estimator.h"
 #include "td_vio/frontend/feature_motion.h"
 
 #include <algorithm>
@@ -82,7 +83,7 @@ StaticStartCheck checkStaticStart(const std::deque<TrackedFrame>& window, const 
     return c;
   }
   // The estimator's propagation caches need the IMU beyond the frames.
-  const double half = std::min(0.35, std::max(0.1, std::abs(td) + 0.08)) + 0.02;
+  const double half = imuHalfSpanAroundFrame(td) + 0.02;
   if (imu.empty() || imu.front().t > window[first].stamp - half || imu.back().t < window.back().stamp + half) {
     c.why_not = "waiting for IMU around the still frames";
     return c;

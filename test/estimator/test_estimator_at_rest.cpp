@@ -127,8 +127,12 @@ TEST(EstimatorAtRest, LetsGoOnceTheImagesMove) {
   // The first 0.2 s of the motion move the points by less than 1 px
   // (x = 0.25 t^2: 1 cm, 1.5 px at 3 m after 0.2 s) and still read as rest.
   for (const auto& [t, rest] : r.at_rest) {
-    if (t <= 2.025) EXPECT_TRUE(rest) << t;
-    if (t > 2.025 + 0.2) EXPECT_FALSE(rest) << t;
+    if (t <= 2.025) {
+      EXPECT_TRUE(rest) << t;
+    }
+    if (t > 2.025 + 0.2) {
+      EXPECT_FALSE(rest) << t;
+    }
     held += t <= 2.025;
     moving += t > 2.025 + 0.2;
   }

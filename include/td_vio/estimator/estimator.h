@@ -89,6 +89,11 @@ struct EstimatorOptions {
   static EstimatorOptions load(const std::string& yaml_path);
 };
 
+// Half width of the IMU span around a frame's stamp that the estimator
+// needs for it with offset td (its propagation cache, and the offset's
+// changes during a solve) [s].
+double imuHalfSpanAroundFrame(double td);
+
 struct EstimatorOutput {
   double stamp = 0.0;        // image stamp t_k (image clock; the state's IMU time)
   double td = 0.0;           // td_k

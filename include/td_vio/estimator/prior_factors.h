@@ -30,44 +30,38 @@ class FrameTdPrior : public ceres::SizedCostFunction<1, kFrameSize> {
   double mean_, w_;
 };
 
-// The accelerometer bias near ba0 (the sensor's turn-on bias spread):
-// without it a window with little rotation can trade an attitude error for
-// a bias, the two being indistinguishable until the body turns.
-class AccBiasPrior : public ceres::SizedCostFunction<3, kBiasSize> {
+// (x - mean) / sigma on three consecutive entries of a parameter block of
+// kBlock values starting at kOffset (no manifold there: the Jacobian is the
+// identity over sigma).
+template <int kBlock, int kOffset>
+class Vector3Prior : public ceres::SizedCostFunction<3, kBlock> {
  public:
-  AccBiasPrior(const Eigen::Vector3d& ba0, double sigma) : ba0_(ba0), w_(1.0 / sigma) {}
+  Vector3Prior(const Eigen::Vector3d& mean, double sigma) : mean_(mean), w_(1.0 / sigma) {}
   bool Evaluate(double const* const* p, double* r, double** J) const override {
-    Eigen::Map<Eigen::Vector3d>{r} = w_ * (Eigen::Vector3d(p[0] + kBiasA) - ba0_);
+    Eigen::Map<Eigen::Vector3d>{r} = w_ * (Eigen::Vector3d(p[0] + kOffset) - mean_);
     if (J && J[0]) {
-      Eigen::Map<Eigen::Matrix<double, 3, kBiasSize, Eigen::RowMajor>> Jm(J[0]);
+      Eigen::Map<Eigen::Matrix<double, 3, kBlock, Eigen::RowMajor>> Jm(J[0]);
       Jm.setZero();
-      Jm.block<3, 3>(0, kBiasA) = w_ * Eigen::Matrix3d::Identity();
+      Jm.template block<3, 3>(0, kOffset) = w_ * Eigen::Matrix3d::Identity();
     }
     return true;
   }
 
  private:
-  Eigen::Vector3d ba0_;
+  Eigen::Vector3d mean_;
   double w_;
 };
 
-// v / sigma on the velocity of a frame block: the body at rest (the images
-// stand still), which the IMU alone cannot tell from a slow drift.
-class ZeroVelocityPrior : public ceres::SizedCostFunction<3, kFrameSize> {
- public:
-  explicit ZeroVelocityPrior(double sigma) : w_(1.0 / sigma) {}
-  bool Evaluate(double const* const* p, double* r, double** J) const override {
-    Eigen::Map<Eigen::Vector3d>{r} = w_ * Eigen::Vector3d(p[0] + kFrameV);
-    if (J && J[0]) {
-      Eigen::Map<Eigen::Matrix<double, 3, kFrameSize, Eigen::RowMajor>> Jm(J[0]);
-      Jm.setZero();
-      Jm.block<3, 3>(0, kFrameV) = w_ * Eigen::Matrix3d::Identity();
-    }
-    return true;
-  }
+// The accelerometer bias near ba0 (the sensor's turn-on bias spread):
+// without it a window with little rotation can trade an attitude error for
+// a bias, the two being indistinguishable until the body turns.
+using AccBiasPrior = Vector3Prior<kBiasSize, kBiasA>;
 
- private:
-  double w_;
+// The velocity of a frame block at zero: the body at rest (the images stand
+// still), which the IMU alone cannot tell from a slow drift.
+class ZeroVelocityPrior : public Vector3Prior<kFrameSize, kFrameV> {
+ public:
+  explicit ZeroVelocityPrior(double sigma) : Vector3Prior(Eigen::Vector3d::Zero(), sigma) {}
 };
 
 // The gauge (position and yaw, unobservable) held at a frame's values x0:
