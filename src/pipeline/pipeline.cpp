@@ -1,6 +1,8 @@
 #include "td_vio/pipeline/pipeline.h"
 
 #include <algorithm>
+#include <memory>
+#include <sstream>
 
 #include "td_vio/math/so3.h"
 #include <cmath>
@@ -11,6 +13,13 @@ namespace td_vio {
 
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
+
+namespace {
+// Still in the ground truth: slower than motion-capture noise lets a body
+// at rest appear (a few mm/s) and turned by less than a degree.
+constexpr double kGroundTruthStillSpeed = 0.01;            // [m/s]
+constexpr double kGroundTruthStillAngle = M_PI / 180.0;    // [rad]
+}  // namespace
 
 InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t frames, double td,
                                      const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c, double g_norm) {
@@ -62,6 +71,13 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
       }
       for (NavState& x : init.states) x.bg = bg;
     }
+    // A window the ground truth holds still is handed over as a start from
+    // rest would be: without the flag the estimator has neither parallax nor
+    // a zero velocity to hold it, and drifts on the IMU alone.
+    init.at_rest = true;
+    for (const NavState& x : init.states)
+      init.at_rest &= x.v_w_b.norm() < kGroundTruthStillSpeed &&
+                      x.q_w_b.angularDistance(init.states.front().q_w_b) < kGroundTruthStillAngle;
     *out = init;
     return true;
   };
@@ -87,6 +103,24 @@ InitializerFn perturbedInitializer(InitializerFn init, const InitialStateError& 
     if (!init(frames, imu, out, why)) return false;
     perturbInitialState(e, out);
     return true;
+  };
+}
+
+InitializerFn delayedInitializer(InitializerFn init, double delay_s) {
+  auto first_stamp = std::make_shared<double>(NAN);
+  return [init = std::move(init), delay_s, first_stamp](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
+                                                        InitialState* out, std::string* why) {
+    if (frames.empty()) return init(frames, imu, out, why);
+    if (!std::isfinite(*first_stamp) || frames.front().stamp < *first_stamp) *first_stamp = frames.front().stamp;
+    const double waited = frames.back().stamp - *first_stamp;
+    if (waited < delay_s) {
+      std::ostringstream ss;
+      ss.precision(3);
+      ss << "not before " << delay_s << " s after the first image (--init-after), now " << waited << " s";
+      *why = ss.str();
+      return false;
+    }
+    return init(frames, imu, out, why);
   };
 }
 

@@ -8,7 +8,8 @@
 //
 //   td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir>
 //              [--gt <tum | EuRoC state_groundtruth csv>] [--init initializer|ground-truth]
-//              [--features] [--td-mode per-frame|single|off] [--realtime] [--loop N] [--help]
+//              [--features] [--td-mode per-frame|single|off] [--realtime] [--loop N]
+//              [--init-error S,G,T] [--init-after T] [--help]
 //
 // Inputs: imu_topic and image_topic from the YAML, or (with --features, or
 // when the bag has no images) an external front end's VINS-Mono PointCloud on
@@ -35,7 +36,9 @@
 
 #include <algorithm>
 #include <condition_variable>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <exception>
@@ -51,7 +54,7 @@ namespace {
 const char kUsage[] =
     "usage: td_vio_run --config <VINS-Mono yaml> --bag <bag> --out <dir> [--gt <tum|csv>]\n"
     "                  [--init initializer|ground-truth] [--features] [--td-mode per-frame|single|off] [--realtime]\n"
-    "                  [--loop N] [--init-error S,G,T] [--help]\n"
+    "                  [--loop N] [--init-error S,G,T] [--init-after T] [--help]\n"
     "\n"
     "Runs td_vio's tracker, initialiser and estimator on a bag, deterministically (solver iteration\n"
     "limits only; --realtime applies max_solver_time and two solver threads instead).\n"
@@ -65,6 +68,7 @@ const char kUsage[] =
     "  --loop N    play the bag N times, as rosbag play -l does\n"
     "  --init-error S,G,T  start off by a relative scale S, a tilt of G deg against gravity and T s\n"
     "              of time offset (with a 50 ms td prior): how the estimator converges from it\n"
+    "  --init-after T  ask the initialiser only from T s after the first image (a start in motion)\n"
     "  --help      this text\n";
 
 int usage(const std::string& why) {
@@ -228,6 +232,13 @@ int main(int argc, char** argv) {
       if (std::sscanf(args["init-error"].c_str(), "%lf,%lf,%lf%c", &e.scale, &e.gravity_deg, &e.td, &tail) != 3)
         return usage("--init-error takes scale,gravity_deg,td_s (e.g. 0.05,1,0.04)");
       pipeline.setInitializer(perturbedInitializer(pipeline.initializer(), e));
+    }
+    if (args.count("init-after")) {
+      char* end = nullptr;
+      const double delay = std::strtod(args["init-after"].c_str(), &end);
+      if (end == args["init-after"].c_str() || *end != 0 || !std::isfinite(delay) || delay < 0.0)
+        return usage("--init-after takes a number of seconds >= 0");
+      pipeline.setInitializer(delayedInitializer(pipeline.initializer(), delay));
     }
 
     const std::string feature_topic = "/feature_tracker/feature";

@@ -3,8 +3,8 @@ handheld recording (consumer IMU with duplicate and reordered stamps, 640x360
 pinhole, irregular 20 Hz frames, plain room, -45 ms) and a flight with the
 RECORDED EuRoC IMU (V1_02, +60 ms). Each run must start from rest before the
 first motion, cover the rest without a reset, and keep ATE and td near their
-measured values. A start that is off (5 % scale, 1 deg tilt, td 40 ms beyond
-the truth) must converge in the window within 10 s.
+measured values. A start in motion that is off (5 % scale, 1 deg tilt, td
+40 ms) must be forgotten within 10 s.
 
 The bounds are the measured values (deterministic runs) with the margin given
 by each constant's comment."""
@@ -108,10 +108,36 @@ def assert_start(summary, info, bounds):
 # and an estimator that is 1.5x worse fails).
 HANDHELD = dict(delay_s=-0.85, coverage=0.960, ate_m=0.0189, td_ms=5.1)
 REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.050, td_ms=4.2)
-# From the perturbed start (5 % scale, 1 deg tilt, td 40 ms beyond the truth),
-# measured after 10 s: handheld scale error 1.8 %, largest td error 9.8 ms;
-# recorded-IMU flight 1.6 %, 8.4 ms. Bounds 25 % above.
-CONVERGED = {"ci_handheld": dict(scale=0.0225, td_ms=12.3), "ci_real_imu_v1_02_tdp060": dict(scale=0.020, td_ms=10.4)}
+# From starts that are off by 5 % scale, 1 deg tilt and 40 ms of td (each
+# sign pair; the start is in motion, where a scale error means something):
+# the estimate after 10 s must be as good as from the exact state, i.e. the
+# error of the start is forgotten. Measured (seed 0): the largest difference
+# in Sim(3) scale from the exact start's is 0.6 % handheld and 0.01 %
+# recorded-IMU (goal 1 %: the bound); td RMS after 10 s at most 4.7 ms
+# handheld (exact start 3.1 ms) and 3.1 ms recorded-IMU (3.1 ms), bounds
+# 25 % above. The scale error of the exact start itself (5.0 % handheld,
+# 0.5 % recorded-IMU) is the estimator's accuracy on that motion, bounded
+# 25 % above.
+CONVERGED = {"ci_handheld": dict(scale_vs_exact=0.01, scale=0.062, td_rms_ms=5.9),
+             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0062, td_rms_ms=3.9)}
+START_ERRORS = [(0.05, 1.0, 0.04), (-0.05, 1.0, -0.04), (0.05, -1.0, -0.04), (-0.05, -1.0, 0.04)]
+# The estimator's window (11 frames at 10 Hz) and the speed that makes it a
+# moving start.
+START_WINDOW_S = 1.1
+START_MIN_SPEED = 0.1  # [m/s]
+
+
+def moving_start_s(data, info):
+    """Seconds after the first image at which the whole initial window, after
+    the first motion, moves at START_MIN_SPEED or faster (ground truth)."""
+    t, p = load_tum(data / "groundtruth.tum")
+    speed = np.linalg.norm(np.gradient(p, t, axis=0), axis=1)
+    t_first = info["first_frame_ns"] * 1e-9
+    for end in np.arange(info["first_motion_s"] + START_WINDOW_S, info["duration_s"], 0.05):
+        sel = (t >= t_first + end - START_WINDOW_S) & (t <= t_first + end)
+        if speed[sel].min() >= START_MIN_SPEED:
+            return float(end)
+    pytest.fail("%s: the ground truth never moves at %.2f m/s for %.1f s" % (data, START_MIN_SPEED, START_WINDOW_S))
 
 
 @pytest.mark.parametrize("bench, bounds", [("ci_handheld", HANDHELD), ("ci_real_imu_v1_02_tdp060", REAL_IMU)])
@@ -125,18 +151,31 @@ def test_starts_from_rest_and_tracks(benches, tmp_path, bench, bounds):
 
 
 @pytest.mark.parametrize("bench", ["ci_handheld", "ci_real_imu_v1_02_tdp060"])
-def test_estimator_converges_from_an_uncertain_start(benches, tmp_path, bench):
-    """From the ground truth with 5 % more scale, a 1 deg tilt against gravity
-    and td 40 ms beyond the true offset: after 10 s the window's scale and td
-    are as close as in a run from the initialiser, without a reset."""
+def test_estimator_forgets_an_uncertain_start(benches, tmp_path, bench):
+    """Ground-truth starts in motion, exact and off by (scale, tilt, td): after
+    10 s no reset, the scale as close to the truth as from the exact start,
+    td within its bound."""
     data = benches[bench]
+    with open(data / "info.yaml") as f:
+        start = moving_start_s(data, yaml.safe_load(f))
     td_true = tio.read_sim_td(str(data / "td.csv"))["td_s"][0]
-    # --init ground-truth starts from the YAML's td (0): the error takes it to true td + 40 ms.
-    summary, info, _ = run(data, tmp_path / "run", "--init", "ground-truth",
-                           "--init-error", "0.05,1.0,%.4f" % (td_true + 0.04))
-    assert summary["resets"] == 0, summary["reset_reasons"]
-    scale = sim3_scale_after(tmp_path / "run", data, 10.0)
-    td_err = td_errors_after(tmp_path / "run", data, 10.0)
-    print("%s: scale after 10 s %.4f, td error after 10 s: max %.2f ms" % (bench, scale, 1e3 * td_err.max()))
-    assert abs(scale - 1.0) < CONVERGED[bench]["scale"]
-    assert 1e3 * td_err.max() < CONVERGED[bench]["td_ms"]
+    bounds = CONVERGED[bench]
+
+    def converged(name, error):
+        # --init ground-truth starts from the YAML's td (0): the error takes it to the true td plus error[2].
+        summary, _, _ = run(data, tmp_path / name, "--init", "ground-truth", "--init-after", "%.2f" % start,
+                            "--init-error", "%.3f,%.2f,%.4f" % (error[0], error[1], td_true + error[2]))
+        assert summary["resets"] == 0, (name, summary["reset_reasons"])
+        scale = sim3_scale_after(tmp_path / name, data, 10.0)
+        td_err = td_errors_after(tmp_path / name, data, 10.0)
+        td_rms = 1e3 * np.sqrt(np.mean(td_err ** 2))
+        print("%s start %s at %.2f s: scale after 10 s %.4f, td RMS %.2f ms, max %.2f ms" % (
+            bench, name, start, scale, td_rms, 1e3 * td_err.max()))
+        assert td_rms < bounds["td_rms_ms"], (name, td_rms)
+        return scale
+
+    exact = converged("exact", (0.0, 0.0, 0.0))
+    assert abs(exact - 1.0) < bounds["scale"], exact
+    for i, error in enumerate(START_ERRORS):
+        scale = converged("off%d" % i, error)
+        assert abs(scale - exact) < bounds["scale_vs_exact"], (error, scale, exact)

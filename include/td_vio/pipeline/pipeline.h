@@ -24,7 +24,8 @@ using InitializerFn = std::function<bool(const std::vector<TrackedFrame>& frames
 
 // Initial state from ground truth (benchmarks and tests of the estimator
 // alone): the states of the last `frames` frames at their stamps, td from
-// `td` (the configured offset, plus half the rolling-shutter readout).
+// `td` (the configured offset, plus half the rolling-shutter readout). A
+// window the ground truth holds still is handed over at rest (at_rest).
 InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t frames, double td,
                                      const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c,
                                      double g_norm);
@@ -41,6 +42,11 @@ struct InitialStateError {
 };
 void perturbInitialState(const InitialStateError& e, InitialState* state);
 InitializerFn perturbedInitializer(InitializerFn init, const InitialStateError& e);
+
+// Not asked before `delay_s` after the first frame it sees: a start in the
+// middle of the motion, where a scale error means something (a window at
+// rest has no scale to get wrong). td_vio_run --init-after.
+InitializerFn delayedInitializer(InitializerFn init, double delay_s);
 
 // Root-mean-square position error after SE(3) (Umeyama, no scale) alignment
 // of the poses at the corrected times with ground truth at those times.
