@@ -181,6 +181,20 @@ int main(int argc, char** argv) {
     const std::string init = args.count("init") ? args["init"] : "initializer";
     if (init != "ground-truth" && init != "initializer") return usage("--init must be initializer or ground-truth");
     if (init == "ground-truth" && gt.empty()) return usage("--init ground-truth needs --gt");
+    InitialStateError init_error;
+    if (args.count("init-error")) {
+      char tail = 0;
+      if (std::sscanf(args["init-error"].c_str(), "%lf,%lf,%lf%c", &init_error.scale, &init_error.gravity_deg,
+                      &init_error.td, &tail) != 3)
+        return usage("--init-error takes scale,gravity_deg,td_s (e.g. 0.05,1,0.04)");
+    }
+    double init_after = 0.0;
+    if (args.count("init-after")) {
+      char* end = nullptr;
+      init_after = std::strtod(args["init-after"].c_str(), &end);
+      if (end == args["init-after"].c_str() || *end != 0 || !std::isfinite(init_after) || init_after < 0.0)
+        return usage("--init-after takes a number of seconds >= 0");
+    }
 
     rosbag::Bag bag;
     bag.open(args["bag"], rosbag::bagmode::Read);
@@ -226,20 +240,8 @@ int main(int argc, char** argv) {
       if (args.count("realtime")) io.setLiveTimeLimits();
       pipeline.setInitializer(visualInertialInitializer(io));
     }
-    if (args.count("init-error")) {
-      InitialStateError e;
-      char tail = 0;
-      if (std::sscanf(args["init-error"].c_str(), "%lf,%lf,%lf%c", &e.scale, &e.gravity_deg, &e.td, &tail) != 3)
-        return usage("--init-error takes scale,gravity_deg,td_s (e.g. 0.05,1,0.04)");
-      pipeline.setInitializer(perturbedInitializer(pipeline.initializer(), e));
-    }
-    if (args.count("init-after")) {
-      char* end = nullptr;
-      const double delay = std::strtod(args["init-after"].c_str(), &end);
-      if (end == args["init-after"].c_str() || *end != 0 || !std::isfinite(delay) || delay < 0.0)
-        return usage("--init-after takes a number of seconds >= 0");
-      pipeline.setInitializer(delayedInitializer(pipeline.initializer(), delay));
-    }
+    if (args.count("init-error")) pipeline.setInitializer(perturbedInitializer(pipeline.initializer(), init_error));
+    if (args.count("init-after")) pipeline.setInitializer(delayedInitializer(pipeline.initializer(), init_after));
 
     const std::string feature_topic = "/feature_tracker/feature";
     bool use_features = args.count("features") > 0;

@@ -98,7 +98,8 @@ def test_help_prints_usage_and_exits_0():
     r = subprocess.run([RUN, "--help"], capture_output=True, text=True, timeout=30)
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("usage: td_vio_run --config"), r.stdout
-    for option in ("--bag", "--out", "--gt", "--init", "--td-mode", "--loop", "summary.json"):
+    for option in ("--bag", "--out", "--gt", "--init", "--td-mode", "--loop", "--init-error", "--init-after",
+                   "summary.json"):
         assert option in r.stdout, option
 
 
@@ -106,3 +107,11 @@ def test_unknown_argument_is_named(tmp_path):
     r = subprocess.run([RUN, "--config", EUROC, "stray"], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2
     assert "unexpected argument 'stray'" in r.stderr and "usage:" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("value", ["-1", "soon", "nan"])
+def test_bad_init_after_is_named(tmp_path, value):
+    r = subprocess.run([RUN, "--config", EUROC, "--bag", str(tmp_path / "none.bag"), "--out", str(tmp_path / "out"),
+                        "--init-after", value], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2, r.stderr
+    assert "--init-after takes a number of seconds >= 0" in r.stderr, r.stderr
