@@ -67,6 +67,8 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(test_init_initializer td_vio_sim_ci_v1_03_rs30_td60)
   td_vio_init_gtest(test_init_april test/initialization/test_initializer_april.cpp)
   target_link_libraries(test_init_april td_vio_initialization_ros)
+  td_vio_gtest(test_initial_state_conversions test/ros/test_initial_state_conversions.cpp)
+  target_link_libraries(test_initial_state_conversions td_vio_initialization_ros)
 
   # rostest: the initialiser nodelet in a manager, fed a real feature bag.
   find_package(rostest REQUIRED)

@@ -19,3 +19,4 @@ float64[9] R_b_c         # camera to body rotation used, row-major
 float64[3] p_b_c         # camera position in the body frame
 float64 scale            # metric scale applied to the visual reconstruction
 bool at_rest            # the window stood still: no landmarks yet, velocity held at zero while the images stay still
+float64 bg_sigma         # standard deviation of the measured gyroscope bias [rad/s]; 0: not measured, no prior

@@ -241,10 +241,14 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     // The initialiser's offset enters as a prior on the first frame's td_k
     // with its uncertainty: a wide one when the search could not see it.
     // The accelerometer bias starts near the initialiser's (held at zero
-    // there) within the sensor's turn-on spread.
+    // there) within the sensor's turn-on spread. A gyroscope bias measured
+    // at rest keeps its sigma: without it the first motion, while the window
+    // is still held at zero velocity, can be explained as a tilt of gravity
+    // through the bias (seen as a 0.25 rad/s jump and a reset).
     const bool td_prior = opt_.estimate_td && init.td_sigma > 0.0 && std::isfinite(init.td_sigma);
     const bool ba_prior = opt_.acc_bias_prior_sigma > 0.0;
-    if (opt_.gauge_prior || td_prior || ba_prior) {
+    const bool bg_prior = init.bg_sigma > 0.0 && std::isfinite(init.bg_sigma);
+    if (opt_.gauge_prior || td_prior || ba_prior || bg_prior) {
       auto m = std::make_shared<Marginalization>();
       Frame* f0 = window_.front().get();
       if (opt_.gauge_prior) m->addFactor(std::make_unique<FrameGaugePrior>(f0->x, 1e-3, 1e-3), nullptr, {f0->x}, {});
@@ -252,6 +256,8 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
       if (ba_prior)
         m->addFactor(std::make_unique<AccBiasPrior>(stateOf(*window_.front()).ba, opt_.acc_bias_prior_sigma), nullptr,
                      {f0->b}, {});
+      if (bg_prior)
+        m->addFactor(std::make_unique<GyroBiasPrior>(stateOf(*window_.front()).bg, init.bg_sigma), nullptr, {f0->b}, {});
       if (m->marginalize()) prior_ = m;
     }
   } else {

@@ -91,6 +91,14 @@ StaticStartCheck checkStaticStart(const std::deque<TrackedFrame>& window, const 
   const std::vector<ImuSample> s = imu.between(window[first].stamp + td, window.back().stamp + td);
   c.velocity_excursion = integratedExcursion(s, [](const ImuSample& x) { return x.acc; }, &c.acc_mean);
   c.angle_excursion = integratedExcursion(s, [](const ImuSample& x) { return x.gyr; }, &c.gyr_mean);
+  // The mean rate is the bias up to the readings' noise over their number
+  // and a rotation the images would not have shown (max_motion_px over the
+  // span: the bound the check guarantees, not the motion it happened to see).
+  double scatter = 0.0;
+  for (const ImuSample& x : s) scatter += (x.gyr - c.gyr_mean).squaredNorm() / 3.0;
+  const double noise = s.size() > 1 ? std::sqrt(scatter / (s.size() - 1) / s.size()) : 0.0;
+  const double unseen = opt.max_motion_px / focal / c.span;
+  c.gyr_mean_sigma = std::hypot(noise, unseen);
   if (c.velocity_excursion > opt.max_velocity_excursion || c.angle_excursion > opt.max_angle_excursion) {
     ss << "images still but the IMU moves (velocity " << c.velocity_excursion << " m/s, max "
        << opt.max_velocity_excursion << "; angle " << c.angle_excursion << " rad, max " << opt.max_angle_excursion
@@ -119,6 +127,7 @@ InitialState staticInitialState(const std::deque<TrackedFrame>& window, const St
   x.q_w_b = Eigen::Quaterniond(Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R).normalized();
   x.ba = (check.acc_mean.norm() - g_norm) * up_b;
   x.bg = check.gyr_mean;
+  st.bg_sigma = check.gyr_mean_sigma;
   for (size_t k = check.first; k < window.size(); ++k) {
     st.stamps.push_back(window[k].stamp);
     st.states.push_back(x);

@@ -59,6 +59,7 @@ InitialStateMsg::Ptr toInitialStateMsg(const InitialState& s, const std_msgs::He
   }
   m->scale = s.scale;
   m->at_rest = s.at_rest;
+  m->bg_sigma = s.bg_sigma;
   return m;
 }
 
@@ -74,7 +75,10 @@ InitialState fromInitialStateMsg(const InitialStateMsg& m) {
   if (!std::isfinite(m.td) || !std::isfinite(m.scale)) throw std::invalid_argument("InitialStateMsg: non-finite td or scale");
   if (!(m.td_sigma > 0.0) || !std::isfinite(m.td_sigma))
     throw std::invalid_argument("InitialStateMsg: td_sigma must be positive and finite");
+  if (!(m.bg_sigma >= 0.0) || !std::isfinite(m.bg_sigma))
+    throw std::invalid_argument("InitialStateMsg: bg_sigma must be finite and >= 0");
   InitialState s;
+  s.bg_sigma = m.bg_sigma;
   s.td = m.td;
   s.td_sigma = m.td_sigma;
   s.at_rest = m.at_rest;

@@ -69,13 +69,15 @@ struct RunResult {
   std::map<double, bool> at_rest;       // each frame's flag, read when it is the newest
 };
 
-// Runs the recording from a start at rest on its first three frames.
-RunResult run(const StillRecording& rec, const EstimatorOptions& opt) {
+// Runs the recording from a start at rest on its first three frames, with
+// the gyroscope bias (zero) handed over at bg_sigma (0: no prior).
+RunResult run(const StillRecording& rec, const EstimatorOptions& opt, double bg_sigma = 0.0) {
   Estimator e(opt);
   for (const auto& s : rec.imu) e.addImu(s);
   InitialState st;
   st.at_rest = true;
   st.td_sigma = 0.05;
+  st.bg_sigma = bg_sigma;
   const std::vector<TrackedFrame> first(rec.frames.begin(), rec.frames.begin() + 3);
   for (const auto& f : first) {
     st.stamps.push_back(f.stamp);
@@ -144,4 +146,28 @@ TEST(EstimatorAtRest, LetsGoOnceTheImagesMove) {
   std::printf("at %.2f s: x %.3f m (true %.3f m), v %.3f m/s (true %.3f m/s)\n", last.stamp, last.state.p_w_b.x(),
               x_true, last.state.v_w_b.x(), 0.5 * (last.stamp - 2.025));
   EXPECT_NEAR(last.state.p_w_b.x(), x_true, 0.05 * x_true);
+}
+
+TEST(EstimatorAtRest, MeasuredGyroBiasHoldsThroughTheFirstMotion) {
+  // The first 0.2 s of the motion are held at zero velocity (see above)
+  // while the accelerometer reads 0.5 m/s^2: the window can explain that
+  // as a tilt of gravity, made through the gyroscope bias. The bias the
+  // start from rest measured (its sigma as the static start computes it for
+  // these frames: 0.01 rad/s over 21 readings and 1 px over 0.1 s at 460 px)
+  // keeps the bias where it was.
+  const StillRecording rec = stillRecording(2.025);
+  const double bg_sigma = std::hypot(0.01 / std::sqrt(21.0), 1.0 / 460.0 / 0.1);
+  auto largestBias = [](const RunResult& r) {
+    double worst = 0.0;
+    for (const EstimatorOutput& o : r.newest) worst = std::max(worst, o.state.bg.norm());
+    return worst;
+  };
+  const double with_prior = largestBias(run(rec, consumerImuOptions(), bg_sigma));
+  const double without = largestBias(run(rec, consumerImuOptions()));
+  std::printf("largest gyroscope bias estimate (true 0): %.4f rad/s with the measured prior, %.4f without\n",
+              with_prior, without);
+  // Measured 0.020 rad/s (within the prior's 0.022) against 0.067 without;
+  // bounds 25 % above and half of the unheld run's.
+  EXPECT_LT(with_prior, 0.025);
+  EXPECT_LT(with_prior, 0.5 * without);
 }

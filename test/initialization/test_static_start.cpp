@@ -93,6 +93,11 @@ TEST(StaticStart, StillFramesAndImuGiveTheStateAtRest) {
     // The bias along gravity is what the mean force has beyond g.
     EXPECT_NEAR(x.ba.dot(up_true), 0.05, 0.01);
   }
+  // The gyroscope bias's sigma: 0.004 rad/s readings over 121 samples, and
+  // the 1 px over 0.6 s (1/460/0.6 rad/s) the images would not have shown.
+  const double expected = std::hypot(0.004 / std::sqrt(121.0), 1.0 / kFocal / 0.6);
+  EXPECT_NEAR(st.bg_sigma, expected, 0.02 * expected);
+  EXPECT_LT((st.states.front().bg - bg).cwiseAbs().maxCoeff(), 3.0 * st.bg_sigma);
 }
 
 TEST(StaticStart, MovingFeaturesAreNotRest) {

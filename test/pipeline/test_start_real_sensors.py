@@ -99,14 +99,14 @@ def assert_start(summary, info, bounds):
 
 # Measured (deterministic runs, seed 0 of each bench): both benches stand
 # still at first and start from rest, the handheld first estimate 1.10 s
-# before the first motion, coverage 0.975, ATE 0.0151 m, td RMS after 5 s
-# 4.08 ms; recorded-IMU flight 1.03 s before take-off, 0.975, 0.0401 m,
-# 3.35 ms. Bounds: the delay plus 0.25 s (one initialiser attempt interval
+# before the first motion, coverage 0.975, ATE 0.0146 m, td RMS after 5 s
+# 4.13 ms; recorded-IMU flight 1.03 s before take-off, 0.975, 0.0398 m,
+# 3.34 ms. Bounds: the delay plus 0.25 s (one initialiser attempt interval
 # and a frame: a start that waits for the first motion fails), coverage
 # 0.015 below (0.3 s of the 20 s clip), ATE and td RMS 25 % above (a
 # deterministic run; 25 % leaves room for compiler and platform differences,
 # and an estimator that is 1.5x worse fails).
-HANDHELD = dict(delay_s=-0.85, coverage=0.960, ate_m=0.0189, td_ms=5.1)
+HANDHELD = dict(delay_s=-0.85, coverage=0.960, ate_m=0.0183, td_ms=5.2)
 REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.050, td_ms=4.2)
 # From starts that are off by 5 % scale, 1 deg tilt and 40 ms of td (each
 # sign pair; the start is in motion, where a scale error means something):

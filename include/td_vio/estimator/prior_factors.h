@@ -56,6 +56,8 @@ class Vector3Prior : public ceres::SizedCostFunction<3, kBlock> {
 // without it a window with little rotation can trade an attitude error for
 // a bias, the two being indistinguishable until the body turns.
 using AccBiasPrior = Vector3Prior<kBiasSize, kBiasA>;
+// The gyroscope bias where it was measured (at rest, the mean rate).
+using GyroBiasPrior = Vector3Prior<kBiasSize, kBiasG>;
 
 // The velocity of a frame block at zero: the body at rest (the images stand
 // still), which the IMU alone cannot tell from a slow drift.

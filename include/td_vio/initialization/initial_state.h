@@ -36,6 +36,10 @@ struct InitialState {
   // The window stood still (static_start.h): no landmarks yet; the estimator
   // holds the velocity at zero while the images stay still.
   bool at_rest = false;
+  // Standard deviation of the states' gyroscope bias when it was measured
+  // (at rest: the mean rate); the estimator's prior on the first frame's.
+  // 0: not measured, no prior.
+  double bg_sigma = 0.0;
 };
 
 }  // namespace td_vio

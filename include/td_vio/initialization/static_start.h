@@ -44,6 +44,10 @@ struct StaticStartCheck {
   int common = 0;          // fewest features common with the span's first frame
   double velocity_excursion = 0.0, angle_excursion = 0.0;  // [m/s], [rad]
   Eigen::Vector3d acc_mean = Eigen::Vector3d::Zero(), gyr_mean = Eigen::Vector3d::Zero();
+  // Standard deviation of gyr_mean as the gyroscope bias [rad/s]: the
+  // readings' scatter over their number, and the rotation the images allow
+  // (max_motion_px over the span).
+  double gyr_mean_sigma = 0.0;
 };
 
 // Whether the newest frames of `window` (oldest first, image clock) and the
@@ -54,7 +58,8 @@ StaticStartCheck checkStaticStart(const std::deque<TrackedFrame>& window, const 
 // The state at rest for the frames window[check.first..]: every body at the
 // origin, velocity zero, gravity-aligned from the mean specific force (yaw
 // zero), gyroscope bias the mean rate, accelerometer bias the part of the
-// mean specific force along gravity that exceeds g_norm. No landmarks.
+// mean specific force along gravity that exceeds g_norm, with the measured
+// gyroscope bias's sigma (check.gyr_mean_sigma) as its prior. No landmarks.
 InitialState staticInitialState(const std::deque<TrackedFrame>& window, const StaticStartCheck& check, double td,
                                 double td_sigma, double g_norm, const Eigen::Matrix3d& R_b_c,
                                 const Eigen::Vector3d& p_b_c);
