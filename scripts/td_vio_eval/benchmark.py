@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 import time
+import zlib
 
 import numpy as np
 
@@ -55,11 +56,27 @@ def shared_data_dir():
     return os.path.realpath(env if env else os.path.join(REPO, "..", "shared", "data"))
 
 
+def render_seed(name, seed):
+    """The simulator seed of case `name` in sweep seed `seed`: every case gets its own noise draw
+    (the offset cases are independent experiments, not one render with shifted stamps), and every
+    sweep seed another one."""
+    return 1000 * seed + zlib.crc32(name.encode()) % 1000
+
+
 class Case:
-    def __init__(self, name, what, td_label, kind, td_truth=None):
+    def __init__(self, name, what, td_label, kind, td_truth=None, seed=0):
         self.name, self.what, self.td_label, self.kind = name, what, td_label, kind
         self.td_const = td_truth
+        self.seed = seed  # the sweep seed; the simulator's is render_seed(name, seed)
         self.data_dir = None  # simulator output folder once rendered / found
+
+    @property
+    def render_seed(self):
+        return render_seed(self.name, self.seed) if self.kind == "sim" else None
+
+    def with_seed(self, seed):
+        c = Case(self.name, self.what, self.td_label, self.kind, self.td_const, seed)
+        return c
 
     @property
     def bag(self):
@@ -104,23 +121,81 @@ def build_cases(short, only=None):
     return cases
 
 
-def sim_ready(d):
+def parse_seeds(text):
+    """'0,1,2' or '0-2' (or a mix) -> [0, 1, 2]; ValueError otherwise."""
+    seeds = []
+    for part in text.split(","):
+        a, _, b = part.strip().partition("-")
+        seeds += list(range(int(a), int(b) + 1)) if b else [int(a)]
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise ValueError(text)
+    return seeds
+
+
+# Mean and worst over the seeds of one case and mode: (title, key, format, worst is the max).
+AGGREGATE = [("first estimate [s]", "first_estimate_s", ".2f", True), ("coverage", "coverage", ".3f", False),
+             ("ATE SE(3) [m]", "ate_se3_m", ".3f", True), ("ATE Sim(3) [m]", "ate_sim3_m", ".3f", True),
+             ("RPE 1 m [m]", "rpe1m_trans_m", ".3f", True), ("RPE 1 m [deg]", "rpe1m_rot_deg", ".2f", True),
+             ("td err [ms]", "td_rmse_ms", ".2f", True), ("td max [ms]", "td_max_ms", ".1f", True),
+             ("td err all [ms]", "td_all_rmse_ms", ".2f", True), ("td max all [ms]", "td_all_max_ms", ".1f", True)]
+
+
+def aggregate_table(rows):
+    """Per case and mode over its seeds: mean / worst of each AGGREGATE column, resets summed;
+    a seed that failed counts as a failure, not as a missing value."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["case"], r["mode"]), []).append(r)
+    head = "| case | true td [ms] | mode | seeds | ok | " + " | ".join(f"{t} mean / worst" for t, _, _, _ in AGGREGATE) + \
+        " | resets |"
+    sep = "|---|---|---|---:|---:|" + "---:|" * len(AGGREGATE) + "---:|"
+    lines = [head, sep]
+    for (case, mode), rs in groups.items():
+        ok = [r for r in rs if r["status"] == "ok"]
+        cells = [case, str(rs[0]["td_true_ms"]), mode, str(len(rs)), str(len(ok))]
+        for _, k, f, worst_is_max in AGGREGATE:
+            v = [r[k] for r in ok if r.get(k) is not None and np.isfinite(r[k])]
+            if not v:
+                cells.append("-")
+                continue
+            worst = max(v) if worst_is_max else min(v)
+            cells.append(f"{format(float(np.mean(v)), f)} / {format(worst, f)}")
+        cells.append(str(sum(int(r.get("resets") or 0) for r in rs)))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def sim_ready(d, seed=None):
+    """A finished render in d (of simulator seed `seed`, when given: info.yaml says which)."""
     need = ["sim.bag", "td.csv", "vins_config.yaml", os.path.join("mav0", "state_groundtruth_estimate0", "data.csv")]
-    return all(os.path.exists(os.path.join(d, f)) for f in need)
+    if not all(os.path.exists(os.path.join(d, f)) for f in need):
+        return False
+    if seed is None:
+        return True
+    try:
+        with open(os.path.join(d, "info.yaml")) as f:
+            m = re.search(r"^seed: (-?\d+)$", f.read(), re.M)
+    except OSError:
+        return False
+    return bool(m) and int(m.group(1)) == seed
 
 
-def render(case, data_root, seed, log):
-    """Renders the scenario into data_root/<name> (via a temporary folder, so a cut-off render is
-    never taken for a finished one)."""
-    final = os.path.join(data_root, case.name)
+def data_name(case):
+    return f"{case.name}_seed{case.render_seed}"
+
+
+def render(case, data_root, log):
+    """Renders the scenario with its own seed into data_root/<name>_seed<render seed> (via a
+    temporary folder, so a cut-off render is never taken for a finished one)."""
+    final = os.path.join(data_root, data_name(case))
     tmp = final + ".partial"
     shutil.rmtree(tmp, ignore_errors=True)
     env = dict(os.environ, PATH="/usr/bin:/bin:" + os.environ.get("PATH", ""))
     cmd = ["/usr/bin/python3", SIMULATE, "--scenario", os.path.join(REPO, "config", "sim", case.name + ".yaml"),
-           "--seed", str(seed), "--out", tmp, "--quiet"]
+           "--seed", str(case.render_seed), "--out", tmp, "--quiet"]
     with open(log, "w") as f:
         rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
-    if rc != 0 or not sim_ready(tmp):
+    if rc != 0 or not sim_ready(tmp, case.render_seed):
         raise RuntimeError(f"rendering {case.name} failed (exit {rc}, log {log})")
     shutil.rmtree(final, ignore_errors=True)
     os.rename(tmp, final)
@@ -263,7 +338,8 @@ def _fmt(v, spec, missing="-"):
 
 
 def row_of(case, mode, ev, run, status):
-    r = {"case": case.name, "what": case.what, "td_true_ms": case.td_label, "mode": mode, "status": status}
+    r = {"case": case.name, "what": case.what, "td_true_ms": case.td_label, "mode": mode, "status": status,
+         "seed": case.seed, "render_seed": case.render_seed}
     if ev:
         r.update({"ate_se3_m": ev["ate_se3"]["rmse"], "ate_sim3_m": ev["ate_sim3"]["rmse"], "scale": ev["scale"],
                   "ate_rot_deg": ev["ate_se3"]["rot_rmse_deg"], "poses": ev["matched"],
@@ -273,6 +349,9 @@ def row_of(case, mode, ev, run, status):
             r[f"rpe{k}m_rot_deg"] = rp["rot_mean"]
         td = ev.get("td") or {}
         r["td_rmse_ms"] = td.get("rmse_ms")
+        r["td_max_ms"] = td.get("max_abs_ms")
+        r["td_all_rmse_ms"] = td.get("all_rmse_ms")
+        r["td_all_max_ms"] = td.get("all_max_abs_ms")
         r["td_mean_ms"] = td.get("mean_ms")
         r["td_final_ms"] = td.get("final_ms")
         t = ev.get("timing") or {}
@@ -289,7 +368,9 @@ TABLE = [("case", "case", None), ("true td [ms]", "td_true_ms", None), ("mode", 
          ("first estimate [s]", "first_estimate_s", ".2f"), ("coverage", "coverage", ".3f"),
          ("ATE SE(3) [m]", "ate_se3_m", ".3f"), ("ATE Sim(3) [m]", "ate_sim3_m", ".3f"), ("scale", "scale", ".3f"),
          ("RPE 1 m [m]", "rpe1m_trans_m", ".3f"), ("RPE 1 m [deg]", "rpe1m_rot_deg", ".2f"),
-         ("drift [%]", "drift_pct", ".2f"), ("td err [ms]", "td_rmse_ms", ".2f"), ("mean td [ms]", "td_mean_ms", ".1f"),
+         ("drift [%]", "drift_pct", ".2f"), ("td err [ms]", "td_rmse_ms", ".2f"), ("td max [ms]", "td_max_ms", ".1f"),
+         ("td err all [ms]", "td_all_rmse_ms", ".2f"), ("td max all [ms]", "td_all_max_ms", ".1f"),
+         ("mean td [ms]", "td_mean_ms", ".1f"),
          ("frame p50 [ms]", "frame_p50_ms", ".1f"), ("frame p95 [ms]", "frame_p95_ms", ".1f"),
          ("x real time", "realtime_factor", ".1f"), ("CPU [s]", "cpu_s", ".1f"), ("peak RSS [MB]", "peak_rss_mb", ".0f"),
          ("resets", "resets", "d")]
@@ -302,11 +383,14 @@ def markdown_table(rows):
     head = "| " + " | ".join(h for h, _, _ in TABLE) + " |"
     sep = "|" + "|".join("---" if f is None else "---:" for _, _, f in TABLE) + "|"
     lines = [head, sep]
+    several_seeds = len({r.get("seed") for r in rows if r.get("render_seed") is not None}) > 1
     for r in rows:
         cells = []
         for _, k, f in TABLE:
             v = r.get(k)
             cells.append(str(v) if f is None else _fmt(v, f))
+        if several_seeds and r.get("render_seed") is not None:
+            cells[0] += f" (seed {r['seed']})"
         if r.get("status") != "ok":
             cells[ATE_COLUMN] = r["status"].split(":")[0]  # the full message is in the csv and below the table
         lines.append("| " + " | ".join(cells) + " |")
@@ -419,14 +503,17 @@ def main(argv=None):
     ap.add_argument("--out", help="results folder (default output/benchmark, output/benchmark_short with --short)")
     ap.add_argument("--data", help="where simulated datasets are rendered (default <out>/data)")
     ap.add_argument("--sim-cache", action="append", default=[],
-                    help="folder with already rendered <scenario>/ datasets (same seed) to use instead of rendering; repeatable")
+                    help="folder with already rendered <scenario>_seed<n>/ or <scenario>/ datasets, used when their "
+                         "info.yaml has the case's simulator seed; repeatable")
     ap.add_argument("--cases", help="comma-separated subset of cases (scenario names, april_c0, april_c+60)")
     ap.add_argument("--modes", help="comma-separated td modes (per-frame,single,off)")
     ap.add_argument("--baseline", help="folder with another estimator's <case>/vins_result_no_loop.csv (or <case>.csv)")
     ap.add_argument("--baseline-name", help="its name in the table (default: the folder's name)")
     ap.add_argument("--runner", default=RUNNER, help="td_vio_run binary (default %(default)s)")
     ap.add_argument("--runner-arg", action="append", default=[], help="extra td_vio_run argument; repeatable")
-    ap.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
+    ap.add_argument("--seeds", default="0",
+                    help="sweep seeds, e.g. 0,1,2 or 0-2 (default 0): each simulated case is rendered per seed with "
+                         "its own simulator seed; with several, a table of mean and worst per case follows")
     ap.add_argument("--jobs", type=int, default=1, help="runs in parallel (default 1; >1 skews timing and CPU numbers)")
     ap.add_argument("--settle", type=float, default=5.0, help="td error counted from this many s after the first estimate")
     ap.add_argument("--no-snapshot", action="store_true",
@@ -447,7 +534,14 @@ def main(argv=None):
     if not os.path.exists("/usr/bin/time"):
         print("benchmark: error: /usr/bin/time (GNU time) is needed for CPU time and peak RSS", file=sys.stderr)
         return 2
-    cases = build_cases(args.short, [c.strip() for c in args.cases.split(",")] if args.cases else None)
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError:
+        ap.error(f"--seeds: expected e.g. 0,1,2 or 0-2, got {args.seeds!r}")
+    base_cases = build_cases(args.short, [c.strip() for c in args.cases.split(",")] if args.cases else None)
+    # A real bag is the same data under every seed (and the runs are deterministic): once.
+    cases = [c.with_seed(sd) for sd in seeds for c in base_cases if c.kind == "sim" or sd == seeds[0]]
+    multi = len(seeds) > 1
     for c in cases:
         if c.kind == "real" and not os.path.exists(c.bag):
             print(f"benchmark: error: {c.bag}: no such file (set TD_VIO_SHARED_DATA)", file=sys.stderr)
@@ -468,48 +562,55 @@ def main(argv=None):
     for c in cases:
         if c.kind != "sim":
             continue
-        for d in [os.path.join(x, c.name) for x in args.sim_cache] + [os.path.join(data_root, c.name)]:
-            if sim_ready(d):
+        for d in ([os.path.join(x, n) for x in args.sim_cache for n in (data_name(c), c.name)] +
+                  [os.path.join(data_root, data_name(c))]):
+            if sim_ready(d, c.render_seed):
                 c.data_dir = os.path.abspath(d)
                 break
         if c.data_dir is None:
             to_render.append(c)
-    n_base = sum(1 for c in cases if args.baseline and find_baseline(args.baseline, c))
+
+    def key(c):
+        return (c.name, c.seed)
+
+    def run_dir_of(c, sub):
+        return os.path.join(out, c.name, f"seed{c.seed}", sub) if multi else os.path.join(out, c.name, sub)
+    # A baseline folder holds one run per case: compared on the first seed's render only.
+    n_base = sum(1 for c in cases if args.baseline and c.seed == seeds[0] and find_baseline(args.baseline, c))
     prog = Progress(len(to_render) + len(cases) * len(modes) + n_base, enabled=not args.no_progress)
     prog.show("starting")
     failed_render = {}
     with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futs = {pool.submit(render, c, data_root, args.seed, os.path.join(data_root, c.name + ".render.log")): c
+        futs = {pool.submit(render, c, data_root, os.path.join(data_root, data_name(c) + ".render.log")): c
                 for c in to_render}
         for f in cf.as_completed(futs):
             c = futs[f]
             try:
                 c.data_dir = f.result()
             except RuntimeError as e:
-                failed_render[c.name] = str(e)
-            prog.step(f"rendered {c.name}")
+                failed_render[key(c)] = str(e)
+            prog.step(f"rendered {data_name(c)}")
 
         rows = []
         jobs = {}
         for c in cases:
             for m in modes:
-                if c.name in failed_render:
+                if key(c) in failed_render:
                     continue
-                run_dir = os.path.join(out, c.name, m)
-                jobs[(c.name, m)] = pool.submit(run_one, c, m, run_dir, runner, args.runner_arg, lib_path)
+                jobs[key(c) + (m,)] = pool.submit(run_one, c, m, run_dir_of(c, m), runner, args.runner_arg, lib_path)
         results = {}
         for f in cf.as_completed(list(jobs.values())):
-            key = next(k for k, v in jobs.items() if v is f)
-            results[key] = f.result()
-            prog.step(f"ran {key[0]} {key[1]}")
+            k = next(k for k, v in jobs.items() if v is f)
+            results[k] = f.result()
+            prog.step(f"ran {k[0]}" + (f" seed {k[1]}" if multi else "") + f" {k[2]}")
 
     for c in cases:
         for m in modes:
-            if c.name in failed_render:
+            if key(c) in failed_render:
                 rows.append(row_of(c, m, None, None, "render failed"))
                 continue
-            run = results[(c.name, m)]
-            run_dir = os.path.join(out, c.name, m)
+            run = results[key(c) + (m,)]
+            run_dir = run_dir_of(c, m)
             est = os.path.join(run_dir, "vins_result_no_loop.csv")
             ev, status = None, "ok"
             if run["exit"] != 0:
@@ -525,12 +626,12 @@ def main(argv=None):
             rows.append(row_of(c, m, ev, run, status))
             if status != "ok":
                 rows[-1]["ate_se3_m"] = None
-        if args.baseline:
+        if args.baseline and c.seed == seeds[0]:
             f = find_baseline(args.baseline, c)
             if f:
                 ev, status = None, "ok"
                 try:
-                    ev = evaluate_dir(c, f, os.path.join(out, c.name, "baseline_" + base_name))
+                    ev = evaluate_dir(c, f, run_dir_of(c, "baseline_" + base_name))
                 except (tio.InputError, tm.EvaluationError) as e:
                     status = f"evaluation failed: {e}"
                 rows.append(row_of(c, base_name, ev, None, status))
@@ -539,11 +640,15 @@ def main(argv=None):
 
     plots = summary_plots(out, [r for r in rows if r["status"] == "ok"], modes)
     table = markdown_table(rows)
-    notes = [f"- {r['case']} {r['mode']}: {r['status']}" for r in rows if r["status"] != "ok"]
+    if multi:
+        table += f"\n\nOver the seeds {','.join(str(x) for x in seeds)} (real bags: once):\n\n" + aggregate_table(rows)
+    notes = [f"- {r['case']}" + (f" seed {r['seed']}" if multi else "") + f" {r['mode']}: {r['status']}"
+             for r in rows if r["status"] != "ok"]
     if notes:
         table += "\n\n" + "\n".join(notes)
     elapsed = time.time() - t_start
-    header = (f"td_vio benchmark ({'short' if args.short else 'full'}): {len(cases)} cases x {len(modes)} td modes"
+    header = (f"td_vio benchmark ({'short' if args.short else 'full'}): {len(base_cases)} cases x {len(modes)} td modes"
+              f" x {len(seeds)} seed(s) (each simulated case rendered with its own simulator seed)"
               f"{', baseline ' + base_name if base_name else ''}; {elapsed / 60:.1f} min on {describe_machine()}; "
               f"{runner_desc}\n"
               "ATE after SE(3)/Sim(3) Umeyama alignment (scale from Sim(3)); RPE: mean over all pose pairs 1 m of "
@@ -559,7 +664,7 @@ def main(argv=None):
     print(header)
     print()
     print(table)
-    print(f"\nresults: {out}/results.md, results.csv, summary_*.png; per run: {out}/<case>/<mode>/*.png")
+    print(f"\nresults: {out}/results.md, results.csv, summary_*.png; per run: {out}/<case>/{'seed<n>/' if multi else ''}<mode>/*.png")
     # An estimator that never initialises is a result in the table; a crash or unreadable output is not.
     broken = [r for r in rows if r["status"] not in ("ok", "no pose estimated")]
     return 1 if broken else 0

@@ -105,7 +105,8 @@ def summary(res):
     td = res.get("td")
     if td and "rmse_ms" in td:
         lines.append(f"  td: RMS error {td['rmse_ms']:.2f} ms (max {td['max_abs_ms']:.2f}) after "
-                     f"{td['settle_s']:g} s, final {td['final_ms']:.2f} ms")
+                     f"{td['settle_s']:g} s, {td['all_rmse_ms']:.2f} ms (max {td['all_max_abs_ms']:.2f}) over all "
+                     f"frames, final {td['final_ms']:.2f} ms")
     elif td:
         lines.append(f"  td: final {td['final_ms']:.2f} ms (no true td given)")
     if "timing" in res:

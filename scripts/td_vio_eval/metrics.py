@@ -124,7 +124,7 @@ def rpe(est_evo, gt_evo, segment_m):
 def td_errors(td_bias, truth, settle_s=5.0, match_tol=1e-3):
     """Per-frame td estimate vs truth. `truth` is the simulator's td.csv dict (stamp_s, td_s) or a
     constant in seconds. Frames are matched by their recorded stamp. Statistics in ms over the
-    frames from `settle_s` after the first estimated one."""
+    frames from `settle_s` after the first estimated one, and (all_*) over every frame."""
     t = td_bias["stamp_s"]
     est = td_bias["td_s"]
     if isinstance(truth, dict):
@@ -145,6 +145,9 @@ def td_errors(td_bias, truth, settle_s=5.0, match_tol=1e-3):
         "t": t, "est": est, "true": true,
         "rmse_ms": float(1e3 * np.sqrt(np.mean(sel ** 2))),
         "max_abs_ms": float(1e3 * np.max(np.abs(sel))),
+        # over every estimated frame, the start included
+        "all_rmse_ms": float(1e3 * np.sqrt(np.mean(err ** 2))),
+        "all_max_abs_ms": float(1e3 * np.max(np.abs(err))),
         "final_ms": float(1e3 * est[-1]),
         "mean_ms": float(1e3 * np.mean(est[late] if np.any(late) else est)),
         "final_err_ms": float(1e3 * err[-1]),

@@ -4,6 +4,7 @@ import subprocess
 import pytest
 
 from eval_helpers import REPO, RUNNER, SIM_CASE, SIM_SECONDS
+from td_vio_eval import benchmark as tbm
 
 
 def require_runner():
@@ -16,10 +17,12 @@ def sim_run(tmp_path_factory):
     """A simulated flight (bag, ASL ground truth, td.csv) and td_vio_run's output on it."""
     require_runner()
     root = tmp_path_factory.mktemp("eval_sim")
-    data = root / "cache" / SIM_CASE
+    # The seed the benchmark gives this case (sweep seed 0), so that it takes the render as its own.
+    seed = tbm.render_seed(SIM_CASE, 0)
+    data = root / "cache" / f"{SIM_CASE}_seed{seed}"
     env = dict(os.environ, PATH="/usr/bin:/bin:" + os.environ.get("PATH", ""))
     subprocess.run(["/usr/bin/python3", str(REPO / "scripts" / "td_vio_simulate"), "--scenario",
-                    str(REPO / "config" / "sim" / (SIM_CASE + ".yaml")), "--seed", "0", "--out", str(data),
+                    str(REPO / "config" / "sim" / (SIM_CASE + ".yaml")), "--seed", str(seed), "--out", str(data),
                     "--duration", str(SIM_SECONDS), "--quiet"], check=True, env=env)
     out = root / "run"
     gt = data / "mav0" / "state_groundtruth_estimate0" / "data.csv"

@@ -74,6 +74,28 @@ def test_short_case_list():
         assert n.startswith("april") or (REPO / "config" / "sim" / f"{n}.yaml").exists()
 
 
+def test_every_case_and_seed_has_its_own_render_seed():
+    names = [c.name for c in tbm.build_cases(short=False) + tbm.build_cases(short=True) if c.kind == "sim"]
+    seeds = [tbm.render_seed(n, s) for s in range(3) for n in names]
+    assert len(set(seeds)) == len(seeds)
+    assert tbm.parse_seeds("0-2") == [0, 1, 2] and tbm.parse_seeds("4,1") == [4, 1]
+    for bad in ("", "a", "1,1", "-1"):
+        with pytest.raises(ValueError):
+            tbm.parse_seeds(bad)
+
+
+def test_aggregate_table_gives_mean_and_worst_and_counts_failures():
+    rows = [{"case": "c", "td_true_ms": "+60", "mode": "per-frame", "status": "ok", "ate_se3_m": a, "coverage": cov,
+             "resets": n} for a, cov, n in ((0.010, 0.98, 0), (0.030, 0.90, 1))]
+    rows.append({"case": "c", "td_true_ms": "+60", "mode": "per-frame", "status": "no pose estimated", "resets": 0})
+    line = tbm.aggregate_table(rows).splitlines()[2]
+    cells = [x.strip() for x in line.strip("|").split("|")]
+    assert cells[:5] == ["c", "+60", "per-frame", "3", "2"]
+    assert "0.020 / 0.030" in cells  # ATE: mean, worst = largest
+    assert "0.940 / 0.900" in cells  # coverage: worst = smallest
+    assert cells[-1] == "1"
+
+
 def test_benchmark_end_to_end(sim_run, tmp_path):
     if not (SHARED / "euroc_imu_april" / "april_c+60.bag").exists():
         pytest.fail("shared EuRoC April bags not found (../shared/data beside the repository)")
@@ -100,6 +122,10 @@ def test_benchmark_end_to_end(sim_run, tmp_path):
     assert baseline["cpu_s"] == "" and baseline["td_rmse_ms"] == "" and baseline["coverage"] == ""
     # td_vio's own rows: plausible accuracy and every resource column filled
     assert float(sim["ate_se3_m"]) < 0.05 and abs(float(sim["td_mean_ms"]) - 60.0) < 3.0
+    # td over every frame includes the start at the YAML's td (0 here): its largest error is the offset
+    assert float(sim["td_all_max_ms"]) >= float(sim["td_max_ms"]) and float(sim["td_all_rmse_ms"]) >= float(sim["td_rmse_ms"])
+    assert float(sim["td_all_max_ms"]) == pytest.approx(60.0, abs=5.0)
+    assert int(sim["render_seed"]) == tbm.render_seed(SIM_CASE, 0) and sim["seed"] == "0"
     # the 10 s clip takes off at 4.2 s; td_vio starts from rest on the ground, 0.5 s after the first image
     assert float(sim["first_estimate_s"]) < 0.75 and float(sim["coverage"]) > 0.93
     # The default path on the real april bag (initialiser start), measured: ATE 0.0131 m, td mean
