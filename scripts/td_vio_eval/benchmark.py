@@ -290,10 +290,26 @@ def run_one(case, mode, run_dir, runner, extra_args, lib_path=None):
     return res
 
 
-def evaluate_dir(case, est_file, out_dir, td_bias=None, timing=None, segments=tev.DEFAULT_SEGMENTS, settle_s=5.0):
+def evaluate_dir(case, est_file, out_dir, td_bias=None, timing=None, segments=tev.DEFAULT_SEGMENTS, settle_s=5.0,
+                 restamp_s=0.0):
     return tev.evaluate_run(est_file, case.gt, td_bias_path=td_bias, timing_path=timing,
                             td_truth=tev.parse_td_truth(case.td_truth) if td_bias else None, out_dir=out_dir,
-                            segments=segments, settle_s=settle_s, title=f"{case.name} {os.path.basename(out_dir)}")
+                            segments=segments, settle_s=settle_s, title=f"{case.name} {os.path.basename(out_dir)}",
+                            restamp_s=restamp_s)
+
+
+def baseline_td(base_dir, case, default):
+    """The baseline's own td for re-stamping its poses: <base>/<case>/td.txt (its estimate, in s,
+    e.g. from its log) or the --baseline-td value; None when neither is given."""
+    f = os.path.join(base_dir, case.name, "td.txt")
+    if os.path.exists(f):
+        with open(f) as fh:
+            text = fh.read().strip()
+        try:
+            return tev.parse_offset(text)
+        except ValueError:
+            raise tio.InputError(f"{f}: expected the baseline's td in s (0.06) or ms (60ms), got {text!r}")
+    return default
 
 
 class Progress:
@@ -509,6 +525,8 @@ def main(argv=None):
     ap.add_argument("--modes", help="comma-separated td modes (per-frame,single,off)")
     ap.add_argument("--baseline", help="folder with another estimator's <case>/vins_result_no_loop.csv (or <case>.csv)")
     ap.add_argument("--baseline-name", help="its name in the table (default: the folder's name)")
+    ap.add_argument("--baseline-td", help="the baseline's td (s or ms) for all cases: it stamps poses with the recorded "
+                                          "image time, so they are re-stamped by it; <case>/td.txt overrides per case")
     ap.add_argument("--runner", default=RUNNER, help="td_vio_run binary (default %(default)s)")
     ap.add_argument("--runner-arg", action="append", default=[], help="extra td_vio_run argument; repeatable")
     ap.add_argument("--seeds", default="0",
@@ -550,6 +568,10 @@ def main(argv=None):
         print(f"benchmark: error: {args.baseline}: no such folder (--baseline)", file=sys.stderr)
         return 2
     base_name = args.baseline_name or (os.path.basename(os.path.normpath(args.baseline)) if args.baseline else None)
+    try:
+        base_td = tev.parse_offset(args.baseline_td) if args.baseline_td else None
+    except ValueError:
+        ap.error(f"--baseline-td: expected an offset in s (0.06) or ms (60ms), got {args.baseline_td!r}")
     os.makedirs(out, exist_ok=True)
     os.makedirs(data_root, exist_ok=True)
     t_start = time.time()
@@ -629,12 +651,15 @@ def main(argv=None):
         if args.baseline and c.seed == seeds[0]:
             f = find_baseline(args.baseline, c)
             if f:
-                ev, status = None, "ok"
+                ev, status, td_b = None, "ok", None
                 try:
-                    ev = evaluate_dir(c, f, run_dir_of(c, "baseline_" + base_name))
+                    td_b = baseline_td(args.baseline, c, base_td)
+                    ev = evaluate_dir(c, f, run_dir_of(c, "baseline_" + base_name), restamp_s=td_b or 0.0)
                 except (tio.InputError, tm.EvaluationError) as e:
                     status = f"evaluation failed: {e}"
-                rows.append(row_of(c, base_name, ev, None, status))
+                label = base_name + (f" (re-stamped {1e3 * td_b:+.1f} ms)" if td_b else " (as stamped)")
+                rows.append(row_of(c, label, ev, None, status))
+                rows[-1]["baseline_restamp_ms"] = None if td_b is None else 1e3 * td_b
                 prog.step(f"baseline {c.name}")
     prog.close()
 

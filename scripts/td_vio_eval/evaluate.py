@@ -13,6 +13,15 @@ DEFAULT_SEGMENTS = (1.0, 2.0, 5.0, 10.0)
 RUN_FILES = ("vins_result_no_loop.csv", "trajectory.tum")
 
 
+def parse_offset(text):
+    """'0.06' (s) or '60ms' -> seconds; ValueError otherwise."""
+    t = str(text).strip()
+    v = float(t[:-2]) * 1e-3 if t.lower().endswith("ms") else float(t)
+    if not np.isfinite(v):
+        raise ValueError(text)
+    return v
+
+
 def parse_td_truth(arg):
     """'<td.csv>' (simulator), '<seconds>' or '<N>ms' -> dict or float seconds; None passes."""
     if arg is None:
@@ -38,17 +47,23 @@ def resolve_estimate(path):
 
 
 def evaluate_run(est_path, gt_path, td_bias_path=None, timing_path=None, td_truth=None, out_dir=None,
-                 segments=DEFAULT_SEGMENTS, settle_s=5.0, plane="auto", title=None, max_gap=0.2, plots=True):
+                 segments=DEFAULT_SEGMENTS, settle_s=5.0, plane="auto", title=None, max_gap=0.2, plots=True,
+                 restamp_s=0.0):
     """Evaluates one trajectory. Returns a JSON-able dict of metrics; writes metrics.json and
-    top_view/error/td/biases PNGs into out_dir when given."""
+    top_view/error/td/biases PNGs into out_dir when given. restamp_s is added to every estimate
+    stamp: a trajectory written with the recorded image stamp (VINS-Mono) while its state lives at
+    stamp + td is compared at the time it describes when given its own td."""
     est = tio.read_trajectory(est_path)
+    if restamp_s:
+        est.t = est.t + restamp_s
     gt = tio.read_trajectory(gt_path)
     td_bias = tio.read_td_bias(td_bias_path) if td_bias_path else None
     timing = tio.read_timing(timing_path) if timing_path else None
     if isinstance(td_truth, str):
         td_truth = parse_td_truth(td_truth)
     e, g = tm.associate(est, gt, max_gap=max_gap)
-    res = {"estimate": est_path, "ground_truth": gt_path, "poses": len(est), "matched": len(e.timestamps),
+    res = {"estimate": est_path, "ground_truth": gt_path, "restamp_s": restamp_s, "poses": len(est),
+           "matched": len(e.timestamps),
            "duration_s": float(e.timestamps[-1] - e.timestamps[0]), "gt_path_length_m": tm.path_length(g)}
     se3, terr, rerr, aligned = tm.ate(e, g, sim3=False)
     sim3, _, _, _ = tm.ate(e, g, sim3=True)
@@ -93,7 +108,8 @@ def evaluate_run(est_path, gt_path, td_bias_path=None, timing_path=None, td_trut
 def summary(res):
     a, s = res["ate_se3"], res["ate_sim3"]
     lines = [f"evaluate: {res['estimate']} ({res['poses']} poses, {res['matched']} matched, "
-             f"{res['duration_s']:.1f} s, {res['gt_path_length_m']:.1f} m of ground truth)",
+             f"{res['duration_s']:.1f} s, {res['gt_path_length_m']:.1f} m of ground truth"
+             + (f"; stamps re-stamped by {1e3 * res['restamp_s']:+.1f} ms" if res.get("restamp_s") else "") + ")",
              f"  ATE SE(3): rmse {a['rmse']:.4f} m (mean {a['mean']:.4f}, median {a['median']:.4f}, max {a['max']:.4f}),"
              f" rotation rmse {a['rot_rmse_deg']:.2f} deg",
              f"  ATE Sim(3): rmse {s['rmse']:.4f} m, scale {s['scale']:.4f}"]
@@ -140,6 +156,8 @@ def main(argv=None):
                     help="plane of the top view (auto: the ground truth's two widest axes)")
     ap.add_argument("--max-gap", type=float, default=0.2, help="longest ground-truth gap interpolated over, s")
     ap.add_argument("--title", help="name in the plot titles")
+    ap.add_argument("--restamp", help="add this offset (s, or ms with 'ms') to every estimate stamp: a trajectory "
+                                      "stamped with the recorded image time (VINS-Mono), re-stamped by its own td")
     ap.add_argument("--json", action="store_true", help="print the metrics as JSON")
     args = ap.parse_args(argv)
     try:
@@ -149,11 +167,15 @@ def main(argv=None):
     except ValueError:
         ap.error(f"--segments: expected positive lengths in m, got {args.segments!r}")
     try:
+        restamp = parse_offset(args.restamp) if args.restamp else 0.0
+    except ValueError:
+        ap.error(f"--restamp: expected an offset in s (0.06) or ms (60ms), got {args.restamp!r}")
+    try:
         est, side = resolve_estimate(args.estimate)
         res = evaluate_run(est, args.gt, td_bias_path=args.td_bias or side.get("td_bias"),
                            timing_path=args.timing or side.get("timing"), td_truth=parse_td_truth(args.td_true),
                            out_dir=args.out, segments=segments, settle_s=args.settle, plane=args.plane,
-                           title=args.title, max_gap=args.max_gap)
+                           title=args.title, max_gap=args.max_gap, restamp_s=restamp)
     except (tio.InputError, tm.EvaluationError) as e:
         print(f"evaluate: error: {e}", file=sys.stderr)
         return 2

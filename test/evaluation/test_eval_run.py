@@ -99,9 +99,17 @@ def test_aggregate_table_gives_mean_and_worst_and_counts_failures():
 def test_benchmark_end_to_end(sim_run, tmp_path):
     if not (SHARED / "euroc_imu_april" / "april_c+60.bag").exists():
         pytest.fail("shared EuRoC April bags not found (../shared/data beside the repository)")
+    # The baseline: td_vio's own run written as VINS-Mono writes its poses, with the recorded image
+    # stamp (60 ms before the time the pose describes), and its td (60 ms) beside it: re-stamped by
+    # that td it must score exactly as td_vio's run does.
     base = tmp_path / "vins_mono"
     (base / SIM_CASE).mkdir(parents=True)
-    shutil.copy(sim_run["out"] / "vins_result_no_loop.csv", base / SIM_CASE / "vins_result_no_loop.csv")
+    with open(sim_run["out"] / "vins_result_no_loop.csv") as src, \
+            open(base / SIM_CASE / "vins_result_no_loop.csv", "w") as dst:
+        for line in src:
+            stamp, rest = line.split(",", 1)
+            dst.write("%d,%s" % (int(stamp) - 60_000_000, rest))
+    (base / SIM_CASE / "td.txt").write_text("60ms\n")
     out = tmp_path / "results"
     p = subprocess.run([str(REPO / "scripts" / "benchmark"), "--short", "--cases", f"{SIM_CASE},april_c+60",
                         "--modes", "per-frame", "--sim-cache", str(sim_run["cache"]), "--baseline", str(base),
@@ -112,13 +120,18 @@ def test_benchmark_end_to_end(sim_run, tmp_path):
     assert "| case | true td [ms] | mode | first estimate [s] | coverage | ATE SE(3) [m]" in p.stdout
     with open(out / "results.csv") as f:
         rows = {(r["case"], r["mode"]): r for r in csv.DictReader(f)}
-    assert set(rows) == {(SIM_CASE, "per-frame"), (SIM_CASE, "vins_mono"), ("april_c+60", "per-frame")}
+    restamped = "vins_mono (re-stamped +60.0 ms)"
+    assert set(rows) == {(SIM_CASE, "per-frame"), (SIM_CASE, restamped), ("april_c+60", "per-frame")}
     assert all(r["status"] == "ok" for r in rows.values())
-    sim, april, baseline = rows[(SIM_CASE, "per-frame")], rows[("april_c+60", "per-frame")], rows[(SIM_CASE, "vins_mono")]
-    # the baseline is evaluated like td_vio's runs: the copied run gives the direct evaluation's numbers
-    direct = tev.evaluate_run(str(base / SIM_CASE / "vins_result_no_loop.csv"), str(sim_run["gt"]))
-    assert float(baseline["ate_se3_m"]) == pytest.approx(direct["ate_se3"]["rmse"], rel=1e-9)
-    assert float(baseline["rpe1m_trans_m"]) == pytest.approx(direct["rpe"]["1"]["trans_mean"], rel=1e-9)
+    sim, april, baseline = rows[(SIM_CASE, "per-frame")], rows[("april_c+60", "per-frame")], rows[(SIM_CASE, restamped)]
+    # the baseline is evaluated like td_vio's runs and re-stamped: td_vio's run, evaluated directly
+    direct = tev.evaluate_run(str(sim_run["out"] / "vins_result_no_loop.csv"), str(sim_run["gt"]))
+    assert float(baseline["ate_se3_m"]) == pytest.approx(direct["ate_se3"]["rmse"], rel=1e-6)
+    assert float(baseline["rpe1m_trans_m"]) == pytest.approx(direct["rpe"]["1"]["trans_mean"], rel=1e-6)
+    assert float(baseline["baseline_restamp_ms"]) == pytest.approx(60.0)
+    # as stamped, the 60 ms mislabelling alone costs accuracy
+    as_stamped = tev.evaluate_run(str(base / SIM_CASE / "vins_result_no_loop.csv"), str(sim_run["gt"]))
+    assert as_stamped["ate_se3"]["rmse"] > 1.2 * direct["ate_se3"]["rmse"]
     assert baseline["cpu_s"] == "" and baseline["td_rmse_ms"] == "" and baseline["coverage"] == ""
     # td_vio's own rows: plausible accuracy and every resource column filled
     assert float(sim["ate_se3_m"]) < 0.05 and abs(float(sim["td_mean_ms"]) - 60.0) < 3.0
@@ -149,3 +162,13 @@ def test_benchmark_end_to_end(sim_run, tmp_path):
             assert (out / sub / f"{name}.png").stat().st_size > 10000, (sub, name)
     assert (out / SIM_CASE / "baseline_vins_mono" / "top_view.png").exists()
     assert not (out / "data").exists() or not any((out / "data").iterdir())  # the cached render was used
+
+
+def test_offsets_in_seconds_or_milliseconds():
+    assert tev.parse_offset("0.06") == pytest.approx(0.06) and tev.parse_offset("-45ms") == pytest.approx(-0.045)
+    for bad in ("", "60 s", "nan", "abc"):
+        with pytest.raises(ValueError):
+            tev.parse_offset(bad)
+    p = subprocess.run([str(REPO / "scripts" / "evaluate"), "x.csv", "--gt", "y.csv", "--restamp", "soon"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "--restamp: expected an offset" in p.stderr, p.stderr
