@@ -469,12 +469,14 @@ void Estimator::rejectOutliers() {
   const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
   const Vector3d p_b_c = posePosition(extrinsic_);
   std::map<int, std::pair<double, int>> err;
+  std::map<int, int> seen;
   std::set<int> bad;
   for (const auto& f : window_) {
     const PropagatedState& s = f->prop->state;
     for (const auto& [id, xy] : f->obs) {
       auto it = landmarks_.find(id);
       if (it == landmarks_.end() || !it->second.triangulated) continue;
+      ++seen[id];
       const Vector3d pc = q_b_c.conjugate() * (s.q_w_b.conjugate() * (Eigen::Map<const Vector3d>(it->second.p_w_f) - s.p_w_b) - p_b_c);
       if (pc.z() < 0.05) {
         bad.insert(id);
@@ -487,7 +489,10 @@ void Estimator::rejectOutliers() {
   }
   for (const auto& [id, e] : err)
     if (e.first / e.second > 3.0) bad.insert(id);
-  rejected_landmarks_ = static_cast<int>(bad.size());
+  // Counted against the solve's landmarks (seen twice or held by the prior),
+  // as the divergence check compares the two.
+  rejected_landmarks_ = 0;
+  for (int id : bad) rejected_landmarks_ += seen[id] >= 2 || inPrior(landmarks_.at(id));
   rejected_ids_.insert(bad.begin(), bad.end());
   std::set<double*> from_prior;
   for (int id : bad) {
