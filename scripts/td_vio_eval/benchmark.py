@@ -442,8 +442,8 @@ def summary_plots(out, rows, modes):
     for j, m in enumerate(labels):
         vals = []
         for c in cases:
-            v = [r.get("ate_se3_m") for r in rows if r["case"] == c and r["mode"] == m]
-            vals.append(v[0] if v and v[0] is not None else np.nan)
+            v = [r.get("ate_se3_m") for r in rows if r["case"] == c and r["mode"] == m and r.get("ate_se3_m") is not None]
+            vals.append(float(np.mean(v)) if v else np.nan)  # the mean over the seeds
         ax.bar(np.arange(len(cases)) + (j - (len(labels) - 1) / 2) * w, vals, w, label=m)
     ax.set_xticks(np.arange(len(cases)))
     ax.set_xticklabels(cases, rotation=30, ha="right", fontsize=8)
@@ -458,12 +458,13 @@ def summary_plots(out, rows, modes):
     if len({r["case"] for r in pts}) >= 2:
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
         for m in labels:
-            sel = sorted((const[r["case"]], r) for r in pts if r["mode"] == m)
-            if not sel:
+            # the mean over the seeds at each offset
+            x = sorted({const[r["case"]] for r in pts if r["mode"] == m})
+            if not x:
                 continue
-            x = [s[0] for s in sel]
-            axes[0].plot(x, [s[1]["rpe1m_trans_m"] for s in sel], "o-", label=m)
-            axes[1].plot(x, [s[1]["rpe1m_rot_deg"] for s in sel], "o-", label=m)
+            at = {o: [r for r in pts if r["mode"] == m and const[r["case"]] == o] for o in x}
+            axes[0].plot(x, [np.mean([r["rpe1m_trans_m"] for r in at[o]]) for o in x], "o-", label=m)
+            axes[1].plot(x, [np.mean([r["rpe1m_rot_deg"] for r in at[o]]) for o in x], "o-", label=m)
         axes[0].set_ylabel("relative translation error over 1 m [m]")
         axes[1].set_ylabel("relative rotation error over 1 m [deg]")
         for ax in axes:

@@ -2,6 +2,7 @@
 benchmark end to end on that flight and the real april_c+60 bag, with a baseline folder."""
 import csv
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -172,3 +173,10 @@ def test_offsets_in_seconds_or_milliseconds():
     p = subprocess.run([str(REPO / "scripts" / "evaluate"), "x.csv", "--gt", "y.csv", "--restamp", "soon"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "--restamp: expected an offset" in p.stderr, p.stderr
+
+
+def test_summary_plots_take_several_seeds_per_offset(tmp_path):
+    rows = [{"case": c, "mode": "per-frame", "ate_se3_m": 0.01 * (i + 1), "rpe1m_trans_m": 0.01, "rpe1m_rot_deg": 0.1}
+            for c in ("v1_01_gs_td0", "v1_01_gs_tdp060") for i in range(3)]
+    paths = tbm.summary_plots(str(tmp_path), rows, ("per-frame",))
+    assert {os.path.basename(p) for p in paths} == {"summary_ate.png", "summary_rpe_vs_td.png"}
