@@ -18,6 +18,10 @@ bash "$REPO/scripts/setup.sh" || { echo "td_vio tests: setup failed"; exit 1; }
 status=0
 WS="$REPO/.ws"
 rm -rf "$WS/build/test_results"
+# The gtests' scratch files (::testing::TempDir()) in this checkout, not in a
+# /tmp shared with another checkout's tests running at the same time.
+export TEST_TMPDIR="$WS/test_tmp/"
+rm -rf "$TEST_TMPDIR" && mkdir -p "$TEST_TMPDIR"
 echo "td_vio tests: building and running the gtests (catkin_make run_tests)"
 if ! (cd "$WS" && catkin_make run_tests -j2 -DPYTHON_EXECUTABLE=/usr/bin/python3 > "$WS/run_tests.log" 2>&1); then
   tail -n 60 "$WS/run_tests.log"
