@@ -75,8 +75,7 @@ class Case:
         return render_seed(self.name, self.seed) if self.kind == "sim" else None
 
     def with_seed(self, seed):
-        c = Case(self.name, self.what, self.td_label, self.kind, self.td_const, seed)
-        return c
+        return Case(self.name, self.what, self.td_label, self.kind, self.td_const, seed)
 
     @property
     def bag(self):

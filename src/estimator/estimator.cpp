@@ -244,7 +244,7 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     // there) within the sensor's turn-on spread. A gyroscope bias measured
     // at rest keeps its sigma: without it the first motion, while the window
     // is still held at zero velocity, can be explained as a tilt of gravity
-    // through the bias (seen as a 0.25 rad/s jump and a reset).
+    // through the bias.
     const bool td_prior = opt_.estimate_td && init.td_sigma > 0.0 && std::isfinite(init.td_sigma);
     const bool ba_prior = opt_.acc_bias_prior_sigma > 0.0;
     const bool bg_prior = init.bg_sigma > 0.0 && std::isfinite(init.bg_sigma);
