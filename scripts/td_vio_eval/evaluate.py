@@ -26,12 +26,11 @@ def parse_td_truth(arg):
     """'<td.csv>' (simulator), '<seconds>' or '<N>ms' -> dict or float seconds; None passes."""
     if arg is None:
         return None
-    s = str(arg).strip()
     try:
-        return float(s[:-2]) * 1e-3 if s.lower().endswith("ms") else float(s)
+        return parse_offset(arg)
     except ValueError:
         pass
-    return tio.read_sim_td(s)
+    return tio.read_sim_td(str(arg).strip())
 
 
 def resolve_estimate(path):

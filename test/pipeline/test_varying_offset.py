@@ -9,13 +9,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "scripts"))
 
 from td_vio_eval import io as tio  # noqa: E402
+from td_vio_eval import metrics as tm  # noqa: E402
 
 RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
 SCENARIO = "ci_v1_01_gs_td_sin40"
@@ -43,15 +43,10 @@ def run(data, out, mode):
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout + p.stderr
     summary = json.loads((out / "summary.json").read_text())
-    est = np.loadtxt(out / "td_bias.csv", delimiter=",", comments="#", ndmin=2)
-    truth = tio.read_sim_td(str(data / "td.csv"))
-    late = est[:, 0] >= est[0, 0] + 5.0
-    idx = np.clip(np.searchsorted(truth["stamp_s"], est[late, 0] - 1e-4), 0, len(truth["stamp_s"]) - 1)
-    err = est[late, 2] - truth["td_s"][idx]
-    td_rms_ms = 1e3 * float(np.sqrt(np.mean(err ** 2)))
+    td = tm.td_errors(tio.read_td_bias(str(out / "td_bias.csv")), tio.read_sim_td(str(data / "td.csv")), settle_s=5.0)
     print("%s: ATE %.4f m, td RMS after 5 s %.2f ms (max %.2f), coverage %.3f, resets %d" % (
-        mode, summary["ate_m"], td_rms_ms, 1e3 * np.abs(err).max(), summary["coverage"], summary["resets"]))
-    return summary, td_rms_ms
+        mode, summary["ate_m"], td["rmse_ms"], td["max_abs_ms"], summary["coverage"], summary["resets"]))
+    return summary, td["rmse_ms"]
 
 
 def test_per_frame_td_follows_a_varying_offset(flight, tmp_path):
