@@ -102,9 +102,8 @@ InitError evaluateInitialState(const InitialState& s, const std::vector<GroundTr
   return e;
 }
 
-bool initSucceeded(const InitError& e, double td_true) {
-  return e.scale < 0.05 && e.gravity_deg < 1.0 && e.velocity < 0.1 &&
-         (std::abs(td_true) < 1e-9 || e.td < 0.010);
+bool initSucceeded(const InitError& e) {
+  return e.scale < 0.05 && e.gravity_deg < 1.0 && e.velocity < 0.1 && e.td < 0.010;
 }
 
 ReplayOutcome replayInitializer(const InitRecording& rec, const InitializerOptions& options,

@@ -44,7 +44,7 @@ TEST(Initializer, SimulatedFlightInitialisesForEveryOffset) {
                 td, r.t_init - rec.frames.front().stamp, r.error.scale, r.error.gravity_deg,
                 r.error.velocity, r.state.td, r.ms_max);
     // The success criterion.
-    EXPECT_TRUE(initSucceeded(r.error, rec.td_true))
+    EXPECT_TRUE(initSucceeded(r.error))
         << "scale " << r.error.scale << " gravity " << r.error.gravity_deg << " v " << r.error.velocity
         << " td " << r.error.td;
     // In flight from the first frame: the first full window (11 frames 0.2 s
@@ -199,7 +199,7 @@ TEST(Initializer, WithoutStaticStartWaitsThroughTheStationaryStartOfV1_01) {
   EXPECT_FALSE(st.at_rest);
   EXPECT_GT(t_done, takeOffTime(rec));
   const InitError e = evaluateInitialState(st, rec.gt, rec.td_true);
-  EXPECT_TRUE(initSucceeded(e, rec.td_true))
+  EXPECT_TRUE(initSucceeded(e))
       << "scale " << e.scale << " gravity " << e.gravity_deg << " v " << e.velocity << " td " << e.td;
 }
 
@@ -219,12 +219,12 @@ TEST(Initializer, RollingShutterFlightWithRowCorrection) {
   const InitError e = evaluateInitialState(r.state, rec.gt, td_mid);
   std::printf("rolling shutter: after %.2f s, scale err %.3f, gravity %.2f deg, velocity %.3f m/s, td %+.4f (middle row %+.4f)\n",
               r.t_init - rec.frames.front().stamp, e.scale, e.gravity_deg, e.velocity, r.state.td, td_mid);
-  EXPECT_TRUE(initSucceeded(e, td_mid)) << "scale " << e.scale << " gravity " << e.gravity_deg << " v "
+  EXPECT_TRUE(initSucceeded(e)) << "scale " << e.scale << " gravity " << e.gravity_deg << " v "
                                         << e.velocity << " td " << e.td;
 
   opt.rolling_shutter = false;
   const ReplayOutcome plain = replayInitializer(rec, opt, -1e300, t_end);
-  const bool plain_ok = plain.initialised && initSucceeded(evaluateInitialState(plain.state, rec.gt, td_mid), td_mid);
+  const bool plain_ok = plain.initialised && initSucceeded(evaluateInitialState(plain.state, rec.gt, td_mid));
   EXPECT_FALSE(plain_ok) << "the row correction is not needed on this flight: the test no longer shows it";
 }
 
@@ -264,4 +264,16 @@ TEST(Initializer, TrackerRestartEmptiesTheWindow) {
   EXPECT_EQ(init.windowSize(), 1u);
   init.addFrame(rec.frames[2]);  // time going back
   EXPECT_EQ(init.windowSize(), 1u);
+}
+
+// The success table's criterion scores td at every offset: a start whose td
+// wandered 15 ms off a true 0 is a failure like one 15 ms off +60 ms.
+TEST(Initializer, SuccessCriterionScoresTdAtZeroOffsetToo) {
+  InitError e;
+  e.scale = 0.01, e.gravity_deg = 0.2, e.velocity = 0.02, e.td = 0.002;
+  EXPECT_TRUE(initSucceeded(e));
+  e.td = 0.015;
+  EXPECT_FALSE(initSucceeded(e));
+  e.td = 0.002, e.scale = 0.06;
+  EXPECT_FALSE(initSucceeded(e));
 }

@@ -48,9 +48,10 @@ struct InitError {
 InitError evaluateInitialState(const InitialState& s, const std::vector<GroundTruthState>& gt,
                                double td_true);
 
-// The success criterion of the issue: scale < 5 %, gravity < 1 deg, velocity
-// < 0.1 m/s, td within 10 ms when |td| > 0.
-bool initSucceeded(const InitError& e, double td_true);
+// A start counts as a success when scale < 5 %, gravity < 1 deg, velocity
+// < 0.1 m/s and td within 10 ms, at every offset (0 included: a search that
+// wanders off a true 0 is as wrong as one that misses +60 ms).
+bool initSucceeded(const InitError& e);
 
 struct ReplayOutcome {
   bool initialised = false;
