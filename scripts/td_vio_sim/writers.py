@@ -103,8 +103,11 @@ class AslWriter:
         name = "%d.png" % stamp_ns
         # EuRoC's PNGs are stored uncompressed (362 kB each); it is also the
         # fastest encoding
-        cv2.imwrite(os.path.join(self.cam_dir, "data", name), image,
-                    [cv2.IMWRITE_PNG_COMPRESSION, 0])
+        path = os.path.join(self.cam_dir, "data", name)
+        # imwrite reports a failed write (a full disk, say) only by its result:
+        # without this check the folder would be finished with missing images.
+        if not cv2.imwrite(path, image, [cv2.IMWRITE_PNG_COMPRESSION, 0]):
+            raise OSError("could not write %s (disk full or not writable?)" % path)
         self.cam_csv.write("%d,%s\n" % (stamp_ns, name))
 
     def write_imu(self, imu_ns, gyro, acc):

@@ -197,3 +197,22 @@ def test_cli_reports_bad_scenarios_by_file_and_key(tmp_path):
     res = run_cli("--scenario", str(bad), "--out", str(tmp_path / "o"))
     assert res.returncode == 2
     assert str(bad) in res.stderr and "camera" in res.stderr and "shuter" in res.stderr
+
+
+def test_a_failed_image_write_stops_the_render(tmp_path):
+    """An image that cannot be written (a full disk, say) is an error, not a
+    finished folder with frames missing."""
+    from td_vio_sim import camera, writers
+    cam = camera.Camera(64, 48, (50.0, 50.0, 32.0, 24.0), (0.0, 0.0, 0.0, 0.0), np.eye(4))
+    asl = writers.AslWriter(tmp_path, cam)
+    image = np.zeros((48, 64), np.uint8)
+    asl.write_image(1000, image)
+    assert (Path(asl.cam_dir) / "data" / "1000.png").exists()
+    # cam0/data replaced by a file: every further image write fails.
+    data = Path(asl.cam_dir) / "data"
+    for f in data.iterdir():
+        f.unlink()
+    data.rmdir()
+    data.write_text("not a folder")
+    with pytest.raises(OSError, match="2000.png"):
+        asl.write_image(2000, image)
