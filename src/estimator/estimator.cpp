@@ -317,7 +317,8 @@ void Estimator::solve(EstimatorOutput* out) {
   std::map<int, int> count;
   for (const auto& f : window_)
     for (const auto& [id, xy] : f->obs) ++count[id];
-  std::set<int> used;
+  std::set<int>& used = solve_landmark_ids_;
+  used.clear();
   for (const auto& f : window_)
     for (const auto& [id, xy] : f->obs) {
       auto it = landmarks_.find(id);
@@ -469,14 +470,12 @@ void Estimator::rejectOutliers() {
   const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
   const Vector3d p_b_c = posePosition(extrinsic_);
   std::map<int, std::pair<double, int>> err;
-  std::map<int, int> seen;
   std::set<int> bad;
   for (const auto& f : window_) {
     const PropagatedState& s = f->prop->state;
     for (const auto& [id, xy] : f->obs) {
       auto it = landmarks_.find(id);
       if (it == landmarks_.end() || !it->second.triangulated) continue;
-      ++seen[id];
       const Vector3d pc = q_b_c.conjugate() * (s.q_w_b.conjugate() * (Eigen::Map<const Vector3d>(it->second.p_w_f) - s.p_w_b) - p_b_c);
       if (pc.z() < 0.05) {
         bad.insert(id);
@@ -489,10 +488,9 @@ void Estimator::rejectOutliers() {
   }
   for (const auto& [id, e] : err)
     if (e.first / e.second > 3.0) bad.insert(id);
-  // Counted against the solve's landmarks (seen twice or held by the prior),
-  // as the divergence check compares the two.
+  // Counted among the solve's landmarks: the divergence check compares the two.
   rejected_landmarks_ = 0;
-  for (int id : bad) rejected_landmarks_ += seen[id] >= 2 || inPrior(landmarks_.at(id));
+  for (int id : bad) rejected_landmarks_ += solve_landmark_ids_.count(id) ? 1 : 0;
   rejected_ids_.insert(bad.begin(), bad.end());
   std::set<double*> from_prior;
   for (int id : bad) {

@@ -207,8 +207,9 @@ class Estimator {
   std::unique_ptr<ceres::Manifold> pose_manifold_;
   std::unique_ptr<ceres::Manifold> frame_manifold_;
   std::unique_ptr<ceres::Manifold> frame_manifold_fixed_td_;
-  int solve_landmarks_ = 0;
-  int rejected_landmarks_ = 0;  // by the last rejectOutliers
+  std::set<int> solve_landmark_ids_;  // the landmarks of the last solve
+  int solve_landmarks_ = 0;           // their number
+  int rejected_landmarks_ = 0;        // of them, rejected by the last rejectOutliers
   std::set<int> rejected_ids_;  // tracks rejected as outliers, while still tracked
   // Since when fewer than min_solve_landmarks landmarks are in the solve while
   // the newest frame tracks three times as many features (infinity: not so).
