@@ -69,7 +69,7 @@ YAML
   done
 done
 # Each render is independent of the others: --jobs of them at a time.
-xargs -a "$JOBLIST" -P "$JOBS" -L 1 sh -c \
+xargs -r -a "$JOBLIST" -P "$JOBS" -L 1 sh -c \
   'python3 "$0/scripts/td_vio_simulate" --scenario "$1" --seed "$2" --out "$3" --no-bag > "$3.render.log" 2>&1 || { echo "render failed: $3.render.log" >&2; exit 255; }' "$REPO"
 if [ -n "$TABLE" ]; then
   extra=()
