@@ -52,8 +52,9 @@ using Column = std::pair<bool, long>;
 
 std::string columnLabel(const Column& c, bool show_shutter) {
   char buf[64];
-  std::snprintf(buf, sizeof(buf), c.second == 0 ? "%std 0" : "%s%+ld ms", show_shutter ? (c.first ? "RS " : "GS ") : "",
-                c.second);
+  const char* shutter = show_shutter ? (c.first ? "RS " : "GS ") : "";
+  if (c.second == 0) std::snprintf(buf, sizeof(buf), "%std 0", shutter);
+  else std::snprintf(buf, sizeof(buf), "%s%+ld ms", shutter, c.second);
   return buf;
 }
 
@@ -106,9 +107,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: %s\n", dir.c_str(), e.what());
       return 1;
     }
-    // A start whose clip never moves (ground-truth speed below 5 cm/s) has
-    // nothing to initialise from: it is reported apart, and only counts as
-    // correct when every method refuses.
+    // A start whose clip never moves (ground-truth speed below 5 cm/s) is
+    // reported apart: correct when a method refuses or starts at rest, wrong
+    // when it hands over a state in motion.
     double max_speed = 0.0;
     for (const auto& g : base.gt) max_speed = std::max(max_speed, g.x.v_w_b.norm());
     const bool stationary = max_speed < 0.05;
@@ -141,7 +142,7 @@ int main(int argc, char** argv) {
         ReplayOutcome r = replayInitializer(rec, o);
         const double td_scored = rec.td_true + td_mid_row;
         if (r.initialised) r.error = evaluateInitialState(r.state, rec.gt, td_scored);
-        const bool ok = stationary ? !r.initialised : r.initialised && initSucceeded(r.error);
+        const bool ok = stationary ? !r.initialised || r.state.at_rest : r.initialised && initSucceeded(r.error);
         if (stationary) {
           stationary_wrong += !ok;
           ++stationary_runs;
@@ -170,7 +171,7 @@ int main(int argc, char** argv) {
   std::printf("\nInitialiser success rate by td (%d start folder(s) in motion, %s; scale < 5 %%, gravity < 1 deg, "
               "velocity < 0.1 m/s, td within 10 ms at every offset)\n",
               moving_starts, as_rendered ? "each replayed at its rendered offset" : "each relabelled to every offset");
-  std::printf("%d start(s) never move (ground-truth speed < 5 cm/s): initialised wrongly in %d of %d runs (refusing is right)\n\n",
+  std::printf("%d start(s) never move (ground-truth speed < 5 cm/s): handed over in motion in %d of %d runs (refusing or a start at rest is right)\n\n",
               stationary_starts, stationary_wrong, stationary_runs);
   std::printf("| method |");
   for (const auto& c : order) std::printf(" %s |", columnLabel(c, any_rolling).c_str());
@@ -182,7 +183,8 @@ int main(int argc, char** argv) {
     std::printf("| %s |", kMethodNames[m]);
     for (const auto& c : order) {
       const Counts& n = columns[c];
-      std::printf(" %.0f %% (%d/%d) |", n.total ? 100.0 * n.success[m] / n.total : 0.0, n.success[m], n.total);
+      if (n.total == 0) std::printf(" - |");
+      else std::printf(" %.0f %% (%d/%d) |", 100.0 * n.success[m] / n.total, n.success[m], n.total);
     }
     std::printf("\n");
   }
