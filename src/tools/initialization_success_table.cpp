@@ -95,7 +95,6 @@ int main(int argc, char** argv) {
     int total = 0;
   };
   std::map<Column, Counts> columns;  // global shutter first, then by offset
-  std::vector<Column> relabel_order;  // relabelled: the order of relabel_tds
   double ms_sum = 0.0, ms_max = 0.0, t_init_sum = 0.0;
   int ms_n = 0, n_init = 0, moving_starts = 0, stationary_starts = 0, stationary_runs = 0, stationary_wrong = 0;
   bool any_rolling = false;
@@ -128,8 +127,6 @@ int main(int argc, char** argv) {
       for (double td : relabel_tds) recs.push_back(withExtraTimeOffset(base, td - base.td_true));
     for (const InitRecording& rec : recs) {
       const Column col{opt.rolling_shutter, std::lround(rec.td_true * 1e3)};
-      if (!as_rendered && std::find(relabel_order.begin(), relabel_order.end(), col) == relabel_order.end())
-        relabel_order.push_back(col);
       Counts& counts = columns[col];
       if (!stationary) ++counts.total;
       for (int m = 0; m < kMethods; ++m) {
@@ -165,24 +162,20 @@ int main(int argc, char** argv) {
     moving_starts += !stationary;
     std::fflush(stdout);
   }
-  std::vector<Column> order = relabel_order;
-  if (as_rendered)
-    for (const auto& c : columns) order.push_back(c.first);
   std::printf("\nInitialiser success rate by td (%d start folder(s) in motion, %s; scale < 5 %%, gravity < 1 deg, "
               "velocity < 0.1 m/s, td within 10 ms at every offset)\n",
               moving_starts, as_rendered ? "each replayed at its rendered offset" : "each relabelled to every offset");
   std::printf("%d start(s) never move (ground-truth speed < 5 cm/s): handed over in motion in %d of %d runs (refusing or a start at rest is right)\n\n",
               stationary_starts, stationary_wrong, stationary_runs);
   std::printf("| method |");
-  for (const auto& c : order) std::printf(" %s |", columnLabel(c, any_rolling).c_str());
+  for (const auto& c : columns) std::printf(" %s |", columnLabel(c.first, any_rolling).c_str());
   std::printf("\n|---|");
-  for (size_t i = 0; i < order.size(); ++i) std::printf("---|");
+  for (size_t i = 0; i < columns.size(); ++i) std::printf("---|");
   std::printf("\n");
   for (int m = 0; m < kMethods; ++m) {
     if (!run_method[m]) continue;
     std::printf("| %s |", kMethodNames[m]);
-    for (const auto& c : order) {
-      const Counts& n = columns[c];
+    for (const auto& [c, n] : columns) {
       if (n.total == 0) std::printf(" - |");
       else std::printf(" %.0f %% (%d/%d) |", 100.0 * n.success[m] / n.total, n.success[m], n.total);
     }
