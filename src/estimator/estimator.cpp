@@ -68,13 +68,12 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.num_recent = y.integer("num_recent_frames", o.num_recent);
   o.single_td = y.integer("single_td", 0) != 0;
   o.prior_landmarks = y.integer("prior_landmarks", o.prior_landmarks);
+  if (o.prior_landmarks < 0) throw ConfigError(yaml_path + ": key 'prior_landmarks' must be >= 0 (0: none)");
+  o.marginalize_ended_tracks = y.integer("marginalize_ended_tracks", o.marginalize_ended_tracks ? 1 : 0) != 0;
   o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
   o.gauge_prior = y.integer("gauge_prior", o.gauge_prior ? 1 : 0) != 0;
   o.acc_bias_prior_sigma = y.number("acc_bias_prior_sigma", o.acc_bias_prior_sigma);
-  o.td_anchor_sigma = y.number("td_anchor_sigma", o.td_anchor_sigma);
-  if (!(o.td_anchor_sigma >= 0.0) || !std::isfinite(o.td_anchor_sigma))
-    throw ConfigError(yaml_path + ": key 'td_anchor_sigma' must be a finite number >= 0 (0: no anchor)");
   if (o.num_keyframes < 2 || o.num_recent < 1)
     throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
   if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
@@ -630,49 +629,56 @@ void Estimator::marginalizeOldest() {
       m->addFactor(std::make_unique<TimeOffsetFactor>(f1->stamp - f0->stamp, sigmaO()), nullptr, {f0->x, f1->x},
                    {f0->x});
   }
-  // The oldest frame's observations of the prior's landmarks (and of up to
-  // prior_landmarks new ones with the longest tracks) are marginalised with
-  // it: the landmarks stay in the prior as world points, so the window keeps
-  // what the leaving keyframe saw about their positions, and through them
-  // the gauge, attitude and scale of the window's history, counting every
-  // observation once. A landmark leaves the prior (marginalised) when the
-  // window no longer sees it. Its other observations stay in the window.
-  // The prior's landmarks share its residual, so the Schur step cannot
-  // eliminate them: each adds 3 to the reduced system, hence the cap.
-  // The oldest frame's other observations are dropped, not marginalised. With
-  // world-point landmarks, marginalising a landmark with all its observations
-  // and then using the same observations again would count each of them
-  // twice (VINS-Mono's inverse depths re-anchor instead), and holding the
-  // landmarks fixed makes the prior overconfident (both diverge on the real
-  // calibration bags); the landmarks stay in the window with their other
-  // observations. What those observations said about the time offset is kept
-  // as a prior of td_anchor_sigma on the next frame's td: without it only the
-  // window's own images hold the offset, and a featureless gap lets the
-  // whole window's td drift together.
-  if (opt_.estimate_td && opt_.td_anchor_sigma > 0.0 && window_.size() > 1) {
-    Frame* f1 = window_[1].get();
-    m->addFactor(std::make_unique<FrameTdPrior>(f1->td(), opt_.td_anchor_sigma), nullptr, {f1->x}, {});
-  }
   if (f0->still)
     m->addFactor(std::make_unique<ZeroVelocityPrior>(opt_.zero_velocity_sigma), nullptr, {f0->x}, {f0->x});
+  // What the leaving frame saw (doc/estimator.md). A track that ended (the
+  // newest frame no longer sees it) gets no new observation: its landmark
+  // leaves with the oldest frame that saw it, marginalised with all its
+  // observations in the window, so what it said about the window's poses,
+  // scale and offsets is kept and counted once. A track that goes on keeps
+  // its landmark in the window; the leaving frame's observation of it is
+  // marginalised with the landmark kept in the prior, for the landmarks the
+  // prior already holds and up to prior_landmarks with the longest tracks
+  // (the prior's residual ties them together, so the Schur step cannot
+  // eliminate them: each adds 3 to the reduced system), and dropped for the
+  // others. A landmark leaves the prior when the window no longer sees it.
+  std::set<int> ended;
+  if (opt_.marginalize_ended_tracks && window_.size() > 1) {
+    const Frame& newest = *window_.back();
+    const double w = opt_.focal / 1.5;
+    for (const auto& [id, xy] : f0->obs) {
+      if (newest.obs.count(id)) continue;
+      auto it = landmarks_.find(id);
+      if (it == landmarks_.end() || !it->second.triangulated) continue;
+      std::vector<Frame*> seen_by;
+      for (auto& f : window_)
+        if (f->obs.count(id)) seen_by.push_back(f.get());
+      if (seen_by.size() < 2 && !inPrior(it->second)) continue;
+      double* p_w_f = it->second.p_w_f;
+      for (Frame* f : seen_by)
+        m->addFactor(std::make_unique<ReprojectionFactor>(f->obs.at(id), f->prop, w), loss_.get(),
+                     {f->x, extrinsic_, p_w_f}, {f0->x, p_w_f});
+      ended.insert(id);
+    }
+  }
   if (opt_.prior_landmarks > 0 && window_.size() > 1) {
     std::map<int, int> later;  // observations after the oldest frame
     for (size_t k = 1; k < window_.size(); ++k)
       for (const auto& [id, xy] : window_[k]->obs) ++later[id];
     std::vector<std::pair<int, int>> fresh;  // (-later count, id)
-    std::vector<int> anchors;
+    std::vector<int> held_in_prior;  // landmarks whose observation here is marginalised
     int held = 0;
     for (const auto& [id, l] : landmarks_) held += inPrior(l) ? 1 : 0;
     for (const auto& [id, xy] : f0->obs) {
       auto it = landmarks_.find(id);
-      if (it == landmarks_.end() || !it->second.triangulated || later[id] == 0) continue;
-      if (inPrior(it->second)) anchors.push_back(id);
+      if (it == landmarks_.end() || !it->second.triangulated || later[id] == 0 || ended.count(id)) continue;
+      if (inPrior(it->second)) held_in_prior.push_back(id);
       else if (later[id] >= 2) fresh.emplace_back(-later[id], id);
     }
     std::sort(fresh.begin(), fresh.end());
-    for (size_t i = 0; i < fresh.size() && held < opt_.prior_landmarks; ++i, ++held) anchors.push_back(fresh[i].second);
+    for (size_t i = 0; i < fresh.size() && held < opt_.prior_landmarks; ++i, ++held) held_in_prior.push_back(fresh[i].second);
     const double w = opt_.focal / 1.5;
-    for (int id : anchors)
+    for (int id : held_in_prior)
       m->addFactor(std::make_unique<ReprojectionFactor>(f0->obs.at(id), f0->prop, w), loss_.get(),
                    {f0->x, extrinsic_, landmarks_.at(id).p_w_f}, {f0->x});
   }
@@ -686,6 +692,8 @@ void Estimator::marginalizeOldest() {
     window_.front()->pre_in.reset();
     window_.front()->imu_in.clear();
   }
+  for (auto& f : window_)
+    for (int id : ended) f->obs.erase(id);
   pruneLandmarks();
 }
 

@@ -2,9 +2,13 @@
 
 #include "td_vio/estimator/parameter_blocks.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
 
 namespace td_vio {
 
@@ -103,6 +107,63 @@ bool Marginalization::marginalize() {
     }
   }
 
+  // Dropped blocks that no factor ties to another of them (the landmarks of
+  // tracks leaving with a frame: each meets only frames) are eliminated one
+  // by one over the blocks they meet, so the cost grows with their number,
+  // not its cube; the frame and whatever the old prior couples follow densely.
+  std::map<double*, std::set<double*>> neighbours;  // blocks sharing a factor
+  for (const Factor& f : factors_)
+    for (double* b : f.blocks)
+      if (drop_all.count(b)) neighbours[b].insert(f.blocks.begin(), f.blocks.end());
+  std::vector<double*> order(dropped);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](double* a, double* b) { return neighbours[a].size() < neighbours[b].size(); });
+  std::set<double*> separate, excluded;
+  for (double* b : order) {
+    if (excluded.count(b)) continue;
+    separate.insert(b);
+    for (double* other : neighbours[b])
+      if (other != b && drop_all.count(other)) excluded.insert(other);
+  }
+  if (!separate.empty()) {
+    for (double* blk : separate) {
+      const int bi = index[blk], t = tangentSize(size_of[blk]);
+      const Eigen::MatrixXd Hbb = 0.5 * (H.block(bi, bi, t, t) + H.block(bi, bi, t, t).transpose());
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hbb);
+      const Eigen::VectorXd inv = (es.eigenvalues().array() > 1e-8).select(es.eigenvalues().array().inverse(), 0);
+      const Eigen::MatrixXd Hbb_inv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+      std::vector<std::pair<int, int>> around;  // (index, tangent size) of the neighbours
+      for (double* o : neighbours[blk])
+        if (o != blk) around.emplace_back(index[o], tangentSize(size_of[o]));
+      std::vector<Eigen::MatrixXd> K(around.size());  // H_ob Hbb^-1
+      for (size_t i = 0; i < around.size(); ++i)
+        K[i] = H.block(around[i].first, bi, around[i].second, t) * Hbb_inv;
+      for (size_t i = 0; i < around.size(); ++i) {
+        const auto [oi, ti] = around[i];
+        for (size_t j = 0; j < around.size(); ++j) {
+          const auto [oj, tj] = around[j];
+          H.block(oi, oj, ti, tj).noalias() -= K[i] * H.block(bi, oj, t, tj);
+        }
+        g.segment(oi, ti).noalias() -= K[i] * g.segment(bi, t);
+      }
+    }
+    std::vector<int> rest;
+    int m_rest = 0;
+    std::vector<bool> eliminated(m + n, false);
+    for (double* blk : separate)
+      for (int c = 0; c < tangentSize(size_of[blk]); ++c) eliminated[index[blk] + c] = true;
+    for (int i = 0; i < m + n; ++i)
+      if (!eliminated[i]) {
+        rest.push_back(i);
+        m_rest += i < m ? 1 : 0;
+      }
+    Eigen::MatrixXd H_rest = H(rest, rest);
+    Eigen::VectorXd g_rest = g(rest);
+    H = std::move(H_rest);
+    g = std::move(g_rest);
+    m = m_rest;
+  }
+
   // Schur complement onto the kept blocks.
   Eigen::MatrixXd A = H.bottomRightCorner(n, n);
   Eigen::VectorXd b = g.tail(n);
@@ -115,13 +176,31 @@ bool Marginalization::marginalize() {
     A -= Hrm * Hmm_inv * Hrm.transpose();
     b -= Hrm * Hmm_inv * g.head(m);
   }
-  // A = J^T J with J = sqrt(S) V^T; r0 chosen so that J^T r0 = b.
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (A + A.transpose()));
+  // A = J^T J and J^T r0 = b, from a pivoted Cholesky factor A = P^T L D L^T P
+  // (J = sqrt(D) L^T P): A is only semi-definite (a frame that the prior
+  // meets only through landmarks holds no information on its velocity at
+  // td 0), and pivots below eps are the directions without information.
+  // Rounding leaves such pivots slightly negative (Eigen then reports a
+  // numerical issue); they are zeroed too. The eigen-decomposition gives the
+  // same at about ten times the cost; it stays for a factor that is not finite.
   const double eps = 1e-8;
-  const Eigen::VectorXd S = (es.eigenvalues().array() > eps).select(es.eigenvalues().array(), 0);
-  const Eigen::VectorXd S_inv = (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0);
-  J_ = S.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
-  r_ = S_inv.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose() * b;
+  const Eigen::MatrixXd A_sym = 0.5 * (A + A.transpose());
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(A_sym);
+  if (ldlt.matrixLDLT().allFinite()) {
+    const Eigen::VectorXd d = ldlt.vectorD();
+    const Eigen::VectorXd d_sqrt = (d.array() > eps).select(d.array().sqrt(), 0);
+    const Eigen::VectorXd d_isqrt = (d.array() > eps).select(d.array().sqrt().inverse(), 0);
+    const Eigen::MatrixXd PtL = ldlt.transpositionsP().transpose() * Eigen::MatrixXd(ldlt.matrixL());
+    J_ = d_sqrt.asDiagonal() * PtL.transpose();
+    const Eigen::VectorXd Pb = ldlt.transpositionsP() * b;
+    r_ = d_isqrt.asDiagonal() * ldlt.matrixL().solve(Pb);
+  } else {
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A_sym);
+    const Eigen::VectorXd S = (es.eigenvalues().array() > eps).select(es.eigenvalues().array(), 0);
+    const Eigen::VectorXd S_inv = (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0);
+    J_ = S.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
+    r_ = S_inv.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose() * b;
+  }
 
   kept_ = kept;
   kept_sizes_.clear();

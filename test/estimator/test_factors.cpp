@@ -11,7 +11,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
+#include <set>
 
 using namespace td_vio;
 using Eigen::MatrixXd;
@@ -290,6 +292,101 @@ TEST(Marginalization, SchurComplementMatchesTheFullProblem) {
   MarginalizationFactor prior(shared);
   std::string report;
   EXPECT_LT(jacobianError(prior, {{1.5}, {2.2}}, &report), 1e-9) << report;
+}
+
+// r = sum_k A_k x_k + c over any blocks (Euclidean sizes).
+class LinearFactor : public ceres::CostFunction {
+ public:
+  LinearFactor(std::vector<MatrixXd> A, VectorXd c) : A_(std::move(A)), c_(std::move(c)) {
+    for (const MatrixXd& a : A_) mutable_parameter_block_sizes()->push_back(static_cast<int>(a.cols()));
+    set_num_residuals(static_cast<int>(c_.size()));
+  }
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    Eigen::Map<VectorXd> res(r, c_.size());
+    res = c_;
+    for (size_t k = 0; k < A_.size(); ++k) {
+      res += A_[k] * Eigen::Map<const VectorXd>(p[k], A_[k].cols());
+      if (J && J[k])
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(J[k], A_[k].rows(),
+                                                                                            A_[k].cols()) = A_[k];
+    }
+    return true;
+  }
+
+ private:
+  std::vector<MatrixXd> A_;
+  VectorXd c_;
+};
+
+// The window's shape: a leaving frame, landmarks that meet only frames (each
+// eliminated on its own), two landmarks an old prior ties together (eliminated
+// with the frame), kept frames. The prior must hold exactly the information
+// of the full problem on the kept blocks.
+TEST(Marginalization, LandmarksEliminatedOneByOneMatchTheFullProblem) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  auto random = [&](int r, int c) {
+    MatrixXd m(r, c);
+    for (int i = 0; i < r; ++i)
+      for (int j = 0; j < c; ++j) m(i, j) = n01(rng);
+    return m;
+  };
+  std::vector<VectorXd> values;
+  values.push_back(random(2, 1));  // 0: the leaving frame
+  for (int k = 0; k < 3; ++k) values.push_back(random(2, 1));  // 1-3: kept frames
+  for (int l = 0; l < 6; ++l) values.push_back(random(3, 1));  // 4-9: landmarks
+  std::vector<double*> block;
+  for (VectorXd& v : values) block.push_back(v.data());
+  struct Term {
+    std::vector<int> blocks;
+    int rows;
+  };
+  std::vector<Term> terms = {{{0}, 2}, {{0, 1}, 2}, {{1, 2}, 2}, {{2, 3}, 2}, {{4, 8, 1, 2}, 8}};
+  for (int l = 4; l < 10; ++l)
+    for (int f = 0; f < 4; ++f)
+      if (f == 0 || (l + f) % 2 == 0) terms.push_back({{f, l}, 2});
+  const std::set<int> dropped = {0, 4, 5, 6, 8};  // the frame, landmarks 4-6 and 8 (8 tied to 4 by the old prior)
+  Marginalization m;
+  const int total = 2 * 4 + 3 * 6;
+  auto offset = [](int b) { return b < 4 ? 2 * b : 8 + 3 * (b - 4); };
+  MatrixXd H = MatrixXd::Zero(total, total);
+  VectorXd g = VectorXd::Zero(total);
+  for (const Term& t : terms) {
+    std::vector<MatrixXd> A;
+    std::vector<double*> blocks;
+    std::set<double*> drop;
+    MatrixXd J = MatrixXd::Zero(t.rows, total);
+    for (int b : t.blocks) {
+      A.push_back(random(t.rows, static_cast<int>(values[b].size())));
+      J.middleCols(offset(b), values[b].size()) = A.back();
+      blocks.push_back(block[b]);
+      if (dropped.count(b)) drop.insert(block[b]);
+    }
+    const VectorXd c = random(t.rows, 1);
+    VectorXd r = c;
+    for (size_t k = 0; k < A.size(); ++k) r += A[k] * values[t.blocks[k]];
+    H += J.transpose() * J;
+    g += J.transpose() * r;
+    m.addFactor(std::make_unique<LinearFactor>(A, c), nullptr, blocks, drop);
+  }
+  ASSERT_TRUE(m.marginalize());
+  // Dense Schur complement, kept blocks in the order the prior keeps them.
+  std::vector<int> d_idx, k_idx;
+  for (int b = 0; b < 10; ++b)
+    if (dropped.count(b))
+      for (int c = 0; c < values[b].size(); ++c) d_idx.push_back(offset(b) + c);
+  for (double* kb : m.keptBlocks()) {
+    const int b = static_cast<int>(std::find(block.begin(), block.end(), kb) - block.begin());
+    ASSERT_FALSE(dropped.count(b));
+    for (int c = 0; c < values[b].size(); ++c) k_idx.push_back(offset(b) + c);
+  }
+  ASSERT_EQ(k_idx.size() + d_idx.size(), static_cast<size_t>(total));
+  const MatrixXd Hdd_inv = MatrixXd(H(d_idx, d_idx)).inverse();
+  const MatrixXd A = H(k_idx, k_idx) - H(k_idx, d_idx) * Hdd_inv * H(d_idx, k_idx);
+  const VectorXd b = g(k_idx) - H(k_idx, d_idx) * Hdd_inv * g(d_idx);
+  const MatrixXd J = m.jacobian();
+  EXPECT_LT((J.transpose() * J - A).norm(), 1e-8 * A.norm());
+  EXPECT_LT((J.transpose() * m.residual() - b).norm(), 1e-8 * b.norm());
 }
 
 TEST(PoseManifold, PlusMinusRoundTrip) {
