@@ -116,7 +116,8 @@ bool Initializer::tryInitialize(InitialState* out, std::string* why_not, Initial
   if (!ok && !windowFull() && opt_.static_start.enabled) why += "; not at rest: " + rest.why_not;
   if (windowFull()) {
     last_attempt_stamp_ = window_.back().stamp;
-    last_why_not_ = ok ? "" : why;
+    // A notice is news once: repeated until the next attempt, it is a reason.
+    last_why_not_ = ok ? "" : why.rfind(kInitializerNotice, 0) == 0 ? why.substr(sizeof(kInitializerNotice) - 1) : why;
   }
   if (why_not) *why_not = why;
   return ok;

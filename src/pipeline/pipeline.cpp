@@ -248,7 +248,10 @@ std::vector<EstimatorOutput> Pipeline::poll() {
           last_init_why_ = "estimator refused the initial state: " + estimator_->failureReason();
         }
       } else {
-        if (why.rfind(kInitializerNotice, 0) == 0) note(why.substr(sizeof(kInitializerNotice) - 1));
+        if (why.rfind(kInitializerNotice, 0) == 0) {
+          why = why.substr(sizeof(kInitializerNotice) - 1);
+          note(why);
+        }
         last_init_why_ = why;
       }
       continue;

@@ -146,11 +146,13 @@ void print(const char* name, const Result& r) {
               ate(r.last_segment), r.last_segment.size(), r.outputs.empty() ? NAN : 1e3 * r.outputs.back().td);
 }
 
-bool said(const Result& r, const std::string& text) {
-  for (const std::string& m : r.stats.messages)
-    if (m.find(text) != std::string::npos) return true;
-  return false;
+int timesSaid(const Result& r, const std::string& text) {
+  int n = 0;
+  for (const std::string& m : r.stats.messages) n += m.find(text) != std::string::npos;
+  return n;
 }
+
+bool said(const Result& r, const std::string& text) { return timesSaid(r, text) > 0; }
 
 // Measured (deterministic): clean ATE 0.006 m; the faults that keep the
 // estimate going stay within 0.0065 m, so 0.03 m (as the pipeline tests)
@@ -377,7 +379,8 @@ TEST(InputFaults, TimeOffsetBeyondTheSearchRange) {
       if (!e.is_imu) e.stamp -= shift;
     const Result r = run(ev, searchOnly);
     print(shift > 0 ? "td 310 ms" : "td -290 ms", r);
-    EXPECT_TRUE(said(r, "time offset beyond the +-200 ms search range")) << shift;
+    // Once: the attempts skipped until the next one repeat it only as their reason.
+    EXPECT_EQ(timesSaid(r, "time offset beyond the +-200 ms search range"), 1) << shift;
     EXPECT_EQ(r.stats.resets, 0);
     ASSERT_GT(r.outputs.size(), 100u) << shift;
     int checked = 0;
