@@ -634,7 +634,7 @@ void Estimator::marginalizeOldest() {
   // What the leaving frame saw (doc/estimator.md). A track that ended (the
   // newest frame no longer sees it) gets no new observation: its landmark
   // leaves with the oldest frame that saw it, marginalised with all its
-  // observations in the window, so what it said about the window's poses,
+  // observations in the window's keyframes, so what it said about the poses,
   // scale and offsets is kept and counted once. A track that goes on keeps
   // its landmark in the window; the leaving frame's observation of it is
   // marginalised with the landmark kept in the prior, for the landmarks the
@@ -650,9 +650,11 @@ void Estimator::marginalizeOldest() {
       if (newest.obs.count(id)) continue;
       auto it = landmarks_.find(id);
       if (it == landmarks_.end() || !it->second.triangulated) continue;
+      // Keyframes only: a frame that is not one is dropped soon, and its
+      // states would have to be eliminated from the prior again.
       std::vector<Frame*> seen_by;
       for (auto& f : window_)
-        if (f->obs.count(id)) seen_by.push_back(f.get());
+        if (f->keyframe && f->obs.count(id)) seen_by.push_back(f.get());
       if (seen_by.size() < 2 && !inPrior(it->second)) continue;
       double* p_w_f = it->second.p_w_f;
       for (Frame* f : seen_by)
