@@ -51,8 +51,10 @@ struct EstimatorOptions {
   // observations of them (0: the leaving keyframe's observations are dropped).
   int prior_landmarks = 20;
   // Landmarks of tracks that ended leave with the oldest frame that saw them,
-  // marginalised with all their observations (false: those are dropped).
-  bool marginalize_ended_tracks = true;
+  // marginalised with their keyframe observations (false: those are dropped).
+  // Off by default: it lowers the error on flights but lets td wander on
+  // handheld pans (doc/estimator.md).
+  bool marginalize_ended_tracks = false;
   // Ceres' relative cost change that ends a solve before max_num_iterations.
   double function_tolerance = 1e-4;
   double initial_trust_region_radius = 1e9;  // Levenberg-Marquardt's first 1/damping
