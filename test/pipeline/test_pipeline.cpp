@@ -20,7 +20,8 @@ struct RunResult {
   double solve_p50 = NAN;
 };
 
-RunResult run(const std::string& name, bool estimate_td, bool use_initializer = false) {
+RunResult run(const std::string& name, bool estimate_td, bool use_initializer = false,
+              bool marginalize_ended_tracks = false) {
   const std::string dir = std::string(TD_VIO_SIM_DATA) + "/" + name;
   const std::string yaml = dir + "/vins_config.yaml";
   if (!std::ifstream(yaml)) {
@@ -33,6 +34,7 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   // Deterministic: iteration limit only, one thread.
   o.max_solver_time = 1e6;
   o.num_threads = 1;
+  o.marginalize_ended_tracks = marginalize_ended_tracks;
   pipeline.setEstimatorOptions(o);
   const auto gt = readEurocGroundTruthCsv(dir + "/mav0/state_groundtruth_estimate0/data.csv");
   // Ground-truth start after take-off, with the configured td (0): the
@@ -106,6 +108,7 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
 // Measured (deterministic): ATE 0.007, 0.007 and 0.006 m, td RMS 0.7 ms;
 // bounds at about 4x and 3x for compiler and platform differences.
 constexpr double kMaxAte = 0.03, kMaxTdRms = 0.002;
+constexpr double kMaxAteEndedTracks = 0.0065;
 // Rolling shutter (ci_v1_03_rs30_td60, fast V1_03 segment): ATE 0.017 m, td
 // RMS 1.2 ms; simulator seeds 1 and 2: 0.027 / 0.020 m, 1.8 / 1.1 ms. Without
 // the row correction: 0.049 / 0.053 / 0.051 m and 9.0 / 2.5 / 3.3 ms.
@@ -126,6 +129,18 @@ TEST(Pipeline, SimulatedFlightWith60msOffset) {
   EXPECT_EQ(r.resets, 0);
   EXPECT_LT(r.ate, kMaxAte);
   EXPECT_LT(r.td_rms_after_10s, kMaxTdRms);
+}
+
+// marginalize_ended_tracks: a track that ended leaves with its observations
+// instead of losing them. Measured: ATE 0.005 m against 0.007 m without it,
+// td RMS 0.6 / 0.7 ms; the bound is 30 % above, so losing what the ended
+// tracks hold fails.
+TEST(Pipeline, SimulatedFlightWithEndedTracksMarginalised) {
+  const RunResult on = run("ci_v1_01_gs_tdp060", true, false, true);
+  EXPECT_GT(on.estimated, 100);
+  EXPECT_EQ(on.resets, 0);
+  EXPECT_LT(on.ate, kMaxAteEndedTracks);
+  EXPECT_LT(on.td_rms_after_10s, kMaxTdRms);
 }
 
 // The whole chain: the paper's initialiser finds scale, gravity and the 60 ms
