@@ -631,11 +631,12 @@ void Estimator::marginalizeOldest() {
   }
   if (f0->still)
     m->addFactor(std::make_unique<ZeroVelocityPrior>(opt_.zero_velocity_sigma), nullptr, {f0->x}, {f0->x});
-  // What the leaving frame saw (doc/estimator.md). A track that ended (the
-  // newest frame no longer sees it) gets no new observation: its landmark
-  // leaves with the oldest frame that saw it, marginalised with all its
-  // observations in the window's keyframes, so what it said about the poses,
-  // scale and offsets is kept and counted once. A track that goes on keeps
+  // What the leaving frame saw (doc/estimator.md). With
+  // marginalize_ended_tracks, a track that ended (the newest frame no longer
+  // sees it), which gets no new observation, leaves with the oldest frame that
+  // saw it: its landmark is marginalised with all its observations in the
+  // window's keyframes, so what it said about the poses, scale and offsets is
+  // kept and counted once; otherwise those are dropped. A track that goes on keeps
   // its landmark in the window; the leaving frame's observation of it is
   // marginalised with the landmark kept in the prior, for the landmarks the
   // prior already holds and up to prior_landmarks with the longest tracks
