@@ -74,6 +74,9 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
   o.gauge_prior = y.integer("gauge_prior", o.gauge_prior ? 1 : 0) != 0;
   o.acc_bias_prior_sigma = y.number("acc_bias_prior_sigma", o.acc_bias_prior_sigma);
+  o.td_anchor_sigma = y.number("td_anchor_sigma", o.td_anchor_sigma);
+  if (!(o.td_anchor_sigma >= 0.0) || !std::isfinite(o.td_anchor_sigma))
+    throw ConfigError(yaml_path + ": key 'td_anchor_sigma' must be a finite number >= 0 (0: no anchor)");
   if (o.num_keyframes < 2 || o.num_recent < 1)
     throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
   if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
@@ -628,6 +631,15 @@ void Estimator::marginalizeOldest() {
     if (opt_.estimate_td)
       m->addFactor(std::make_unique<TimeOffsetFactor>(f1->stamp - f0->stamp, sigmaO()), nullptr, {f0->x, f1->x},
                    {f0->x});
+  }
+  // What the dropped observations said about the time offset is kept as a
+  // prior of td_anchor_sigma on the next frame's td. It has no measurement of
+  // its own behind it, but without it a start 40 ms off converges 2-3x worse
+  // on a handheld clip (doc/estimator.md): only the window's own images then
+  // hold the offset.
+  if (opt_.estimate_td && opt_.td_anchor_sigma > 0.0 && window_.size() > 1) {
+    Frame* f1 = window_[1].get();
+    m->addFactor(std::make_unique<FrameTdPrior>(f1->td(), opt_.td_anchor_sigma), nullptr, {f1->x}, {});
   }
   if (f0->still)
     m->addFactor(std::make_unique<ZeroVelocityPrior>(opt_.zero_velocity_sigma), nullptr, {f0->x}, {f0->x});

@@ -32,6 +32,7 @@ struct EstimatorOptions {
   bool estimate_td = true;
   bool single_td = false;     // one td shared by the window (the paper's "Ours-fix")
   double sigma_o = 0.005;     // td random walk [s/sqrt(s)]
+  double td_anchor_sigma = 0.02;   // prior left on td by a keyframe leaving the window [s]; YAML key, 0: none
   double td = 0.0;            // initial td when the initialiser gives none [s]
   bool rolling_shutter = false;
   double rolling_shutter_tr = 0.0;  // readout time: the middle row is tr/2 after the first
@@ -89,7 +90,7 @@ struct EstimatorOptions {
   // extrinsicRotation/Translation, acc_n.., g_norm, max_solver_time,
   // max_num_iterations, keyframe_parallax) plus td_vio's optional sigma_o,
   // num_keyframes, num_recent_frames, single_td, acc_bias_prior_sigma,
-  // prior_landmarks, marginalize_ended_tracks.
+  // td_anchor_sigma, prior_landmarks, marginalize_ended_tracks.
   static EstimatorOptions load(const std::string& yaml_path);
 };
 
