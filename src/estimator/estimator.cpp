@@ -634,7 +634,7 @@ void Estimator::marginalizeOldest() {
   }
   // What the dropped observations said about the time offset is kept as a
   // prior of td_anchor_sigma on the next frame's td. It has no measurement of
-  // its own behind it, but without it a start 40 ms off converges 2-3x worse
+  // its own behind it, but without it a start 40 ms off converges 2-5x worse
   // on a handheld clip (doc/estimator.md): only the window's own images then
   // hold the offset.
   if (opt_.estimate_td && opt_.td_anchor_sigma > 0.0 && window_.size() > 1) {
