@@ -52,20 +52,16 @@ def test_missing_key(tmp_path):
     assert "missing required key 'imu_topic'" in r.stderr and str(bad) in r.stderr, r.stderr
 
 
-def test_negative_td_anchor_sigma_is_named(tmp_path):
-    bad = tmp_path / "anchor.yaml"
-    bad.write_text(open(EUROC).read().rstrip("\n") + "\ntd_anchor_sigma: -0.01\n")
+@pytest.mark.parametrize("line, message", [
+    ("td_anchor_sigma: -0.01", "key 'td_anchor_sigma' must be a finite number >= 0"),
+    ("prior_landmarks: -1", "key 'prior_landmarks' must be >= 0"),
+])
+def test_negative_estimator_option_is_named(tmp_path, line, message):
+    bad = tmp_path / "negative.yaml"
+    bad.write_text(open(EUROC).read().rstrip("\n") + "\n" + line + "\n")
     r = run(bad, tmp_path / "none.bag", tmp_path)
     assert r.returncode == 1
-    assert "key 'td_anchor_sigma' must be a finite number >= 0" in r.stderr and str(bad) in r.stderr, r.stderr
-
-
-def test_negative_prior_landmarks_is_named(tmp_path):
-    bad = tmp_path / "prior.yaml"
-    bad.write_text(open(EUROC).read().rstrip("\n") + "\nprior_landmarks: -1\n")
-    r = run(bad, tmp_path / "none.bag", tmp_path)
-    assert r.returncode == 1
-    assert "key 'prior_landmarks' must be >= 0" in r.stderr and str(bad) in r.stderr, r.stderr
+    assert message in r.stderr and str(bad) in r.stderr, r.stderr
 
 
 def test_missing_bag(tmp_path):
