@@ -12,6 +12,7 @@
 #include <Eigen/SVD>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -30,6 +31,11 @@ namespace {
 double nowMs() {
   return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
+
+// A frame's propagation cache spans its stamp +- (|td| + kImuSpanMargin),
+// at most kMaxImuHalfSpan: the offset's changes during a solve stay inside.
+constexpr double kImuSpanMargin = 0.08;   // [s]
+constexpr double kMaxImuHalfSpan = 0.35;  // [s]
 
 }  // namespace
 
@@ -69,6 +75,8 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.single_td = y.integer("single_td", 0) != 0;
   o.prior_landmarks = y.integer("prior_landmarks", o.prior_landmarks);
   if (o.prior_landmarks < 0) throw ConfigError(yaml_path + ": key 'prior_landmarks' must be >= 0 (0: none)");
+  o.onset_td_searches = y.integer("onset_td_searches", o.onset_td_searches);
+  if (o.onset_td_searches < 0) throw ConfigError(yaml_path + ": key 'onset_td_searches' must be >= 0 (0: no search)");
   o.marginalize_ended_tracks = y.integer("marginalize_ended_tracks", o.marginalize_ended_tracks ? 1 : 0) != 0;
   o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
@@ -133,6 +141,7 @@ void Estimator::reset(const std::string& why) {
   rejected_ids_.clear();
   few_landmarks_since_ = std::numeric_limits<double>::infinity();
   holding_still_ = false;
+  onset_searches_left_ = 0;
   initialized_ = false;
   failure_ = why;
   Eigen::Map<Vector3d>{extrinsic_} = opt_.p_b_c;
@@ -165,7 +174,9 @@ NavState Estimator::stateOf(const Frame& f) const {
   return x;
 }
 
-double imuHalfSpanAroundFrame(double td) { return std::min(0.35, std::max(0.1, std::abs(td) + 0.08)); }
+double imuHalfSpanAroundFrame(double td) {
+  return std::min(kMaxImuHalfSpan, std::max(0.1, std::abs(td) + kImuSpanMargin));
+}
 
 std::unique_ptr<Estimator::Frame> Estimator::makeFrame(const TrackedFrame& t, const NavState& x, double td) {
   auto f = std::make_unique<Frame>();
@@ -227,6 +238,7 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     window_[k]->still = init.at_rest;
   }
   holding_still_ = init.at_rest;
+  onset_searches_left_ = init.at_rest && opt_.estimate_td ? opt_.onset_td_searches : 0;
   Eigen::Map<Vector3d>{extrinsic_} = init.p_b_c;
   Eigen::Map<Quaterniond>{extrinsic_ + 3} = Quaterniond(init.R_b_c).normalized();
   for (const auto& [id, p] : init.p_w_f) {
@@ -313,7 +325,7 @@ void Estimator::triangulate() {
   }
 }
 
-void Estimator::solve(EstimatorOutput* out) {
+double Estimator::solve(EstimatorOutput* out) {
   // Visual factors: triangulated landmarks seen at least twice, or held by
   // the prior (which already constrains them).
   std::map<int, int> count;
@@ -464,6 +476,95 @@ void Estimator::solve(EstimatorOutput* out) {
     f->sb = f->b;
   }
   updatePropagation();
+  return summary.final_cost;
+}
+
+void Estimator::rebuildOutgrownCaches() {
+  for (auto& w : window_) {
+    const double margin = 0.02;
+    const PropagationCache& c = *w->prop->cache;
+    if (w->stamp + w->td() < c.firstTime() + margin || w->stamp + w->td() > c.lastTime() - margin) buildCache(w.get());
+  }
+  updatePropagation();
+}
+
+double Estimator::solveOverOffsets(EstimatorOutput* out) {
+  struct Snapshot {
+    std::vector<std::array<double, kFrameSize>> x;
+    std::vector<std::array<double, kBiasSize>> b;
+    std::vector<std::pair<Landmark*, Landmark>> landmarks;
+    std::array<double, 7> extrinsic;
+  };
+  auto take = [&]() {
+    Snapshot s;
+    for (const auto& f : window_) {
+      s.x.emplace_back();
+      std::copy(f->x, f->x + kFrameSize, s.x.back().begin());
+      s.b.emplace_back();
+      std::copy(f->b, f->b + kBiasSize, s.b.back().begin());
+    }
+    for (auto& [id, l] : landmarks_) s.landmarks.emplace_back(&l, l);
+    std::copy(extrinsic_, extrinsic_ + 7, s.extrinsic.begin());
+    return s;
+  };
+  auto restore = [&](const Snapshot& s) {
+    for (size_t k = 0; k < window_.size(); ++k) {
+      std::copy(s.x[k].begin(), s.x[k].end(), window_[k]->x);
+      std::copy(s.b[k].begin(), s.b[k].end(), window_[k]->b);
+    }
+    for (const auto& [l, v] : s.landmarks) *l = v;
+    std::copy(s.extrinsic.begin(), s.extrinsic.end(), extrinsic_);
+  };
+  const Snapshot start = take();
+  Snapshot best, own;
+  EstimatorOutput own_out;
+  double own_cost = 0.0;
+  double best_cost = std::numeric_limits<double>::infinity();
+  double worst_cost = -std::numeric_limits<double>::infinity();
+  const int n = static_cast<int>(std::floor(opt_.onset_td_search_range / opt_.onset_td_search_step + 1e-9));
+  EstimatorOutput o;
+  for (int i = 0; i <= 2 * n; ++i) {
+    // The window's own offset (the plain solve) first, then outwards.
+    const double shift = (i % 2 ? 1 : -1) * ((i + 1) / 2) * opt_.onset_td_search_step;
+    // An offset the caches cannot span is not tried.
+    bool spanned = true;
+    for (const auto& x : start.x) spanned = spanned && std::abs(x[kFrameTd] + shift) + kImuSpanMargin <= kMaxImuHalfSpan;
+    if (i > 0 && !spanned) continue;
+    restore(start);
+    if (i > 0) {
+      for (auto& f : window_) f->x[kFrameTd] += shift;
+      rebuildOutgrownCaches();
+      // The window's landmarks were triangulated at its own offset: each is
+      // triangulated again at this one, and the same set takes part in every
+      // candidate's solve (one that does not triangulate here keeps its point).
+      for (const auto& [l, v] : start.landmarks)
+        if (!inPrior(*l)) l->triangulated = false;
+      triangulate();
+      for (const auto& [l, v] : start.landmarks)
+        if (l->triangulated != v.triangulated) *l = v;
+    }
+    const double cost = solve(&o);
+    worst_cost = std::max(worst_cost, cost);
+    if (i == 0) {
+      own_cost = cost;
+      own = take();
+      own_out = o;
+    }
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = take();
+      if (out) *out = o;
+    }
+  }
+  // Another offset replaces the window's own only on decisive evidence: a
+  // lower cost by a few hundredths moves td for nothing.
+  if (best_cost > own_cost - opt_.onset_td_decisive_cost) {
+    best = own;
+    if (out) *out = own_out;
+  }
+  restore(best);
+  rebuildOutgrownCaches();
+  return worst_cost - best_cost;
 }
 
 void Estimator::rejectOutliers() {
@@ -806,7 +907,10 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   Frame* last = window_.back().get();
   if (!(t.stamp > last->stamp)) return true;  // old or repeated frame: nothing to do
   const double td = last->td();
-  const double half_span = imuHalfSpanAroundFrame(td);
+  // Before the first motion of a start from rest, room for the offsets the
+  // onset search may try.
+  const double half_span =
+      imuHalfSpanAroundFrame(onset_searches_left_ > 0 ? std::abs(td) + opt_.onset_td_search_range : td);
   if (imu_.empty() || imu_.back().t < t.stamp + half_span) return false;
 
   // Predict the new state from the last one through the IMU.
@@ -852,16 +956,16 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   window_.push_back(std::move(f));
 
   // Rebuild caches an offset has outgrown.
-  for (auto& w : window_) {
-    const double margin = 0.02;
-    const PropagationCache& c = *w->prop->cache;
-    if (w->stamp + w->td() < c.firstTime() + margin || w->stamp + w->td() > c.lastTime() - margin) buildCache(w.get());
-  }
-  updatePropagation();
+  rebuildOutgrownCaches();
   triangulate();
   EstimatorOutput local;
   EstimatorOutput* o = out ? out : &local;
-  solve(o);
+  if (onset_searches_left_ > 0 && !window_.back()->still) {
+    --onset_searches_left_;
+    if (solveOverOffsets(o) >= opt_.onset_td_decisive_cost) onset_searches_left_ = 0;
+  } else {
+    solve(o);
+  }
   rejectOutliers();
   const std::string why = checkFailure(x);
   if (!why.empty()) {

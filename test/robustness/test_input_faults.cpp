@@ -390,10 +390,29 @@ TEST(InputFaults, TimeOffsetBeyondTheSearchRange) {
   }
 }
 
-// The same offsets from a start at rest, which hands over the YAML's td (0)
-// with a 50 ms prior: the window finds -290 ms on its own once the MAV
-// moves; +310 ms fails the first motion (the landmarks do not fit) and,
-// after that one reset, the offset search finds it.
+// Offsets within the onset search's +-200 ms but 3-4 sigma outside the 50 ms
+// prior a start from rest hands over with the YAML's td (0): without the
+// search the first motion pulls td into a wrong minimum and the estimator
+// resets (both cases); with it the window keeps the right offset.
+TEST(InputFaults, TimeOffsetOutsideTheRestPriorFromRest) {
+  for (double shift : {0.100, 0.140}) {
+    std::vector<Event> ev = cleanEvents();
+    for (Event& e : ev)
+      if (!e.is_imu) e.stamp -= shift;
+    const Result r = run(ev);
+    print(shift > 0.12 ? "td 200 ms from rest" : "td 160 ms from rest", r);
+    EXPECT_EQ(r.stats.resets, 0) << shift;
+    ASSERT_GT(r.outputs.size(), 170u) << shift;
+    int checked = 0;
+    EXPECT_EQ(tdMisses(r, shift, 6.0, &checked), 0) << shift;
+    EXPECT_GT(checked, 100) << shift;
+    EXPECT_LT(ate(r.outputs), kMaxAte) << shift;
+  }
+}
+
+// Offsets beyond the onset search from a start at rest: the window finds
+// -290 ms on its own once the MAV moves; +310 ms fails the first motion (the
+// landmarks do not fit) and, after that one reset, the offset search finds it.
 TEST(InputFaults, TimeOffsetBeyondTheSearchRangeFromRest) {
   for (double shift : {0.250, -0.350}) {
     std::vector<Event> ev = cleanEvents();

@@ -85,12 +85,24 @@ struct EstimatorOptions {
   int min_still_features = 10;
   double zero_velocity_sigma = 0.01;  // [m/s]
   bool gauge_prior = true;  // hold the first frame's position and yaw (1 mm, 1 mrad) at initialisation
+  // Started from rest, the images have said nothing about td yet, and the
+  // first motion can pull the window's td into a wrong minimum (a start
+  // 120 ms off went to -236 ms and reset). From the first frame that moves,
+  // the window is solved from offsets spread over +-onset_td_search_range,
+  // onset_td_search_step apart, around its own, and the lowest cost is kept;
+  // until one such search is decisive (the costs differ by at least
+  // onset_td_decisive_cost), for at most onset_td_searches frames (0: never).
+  int onset_td_searches = 20;
+  double onset_td_search_range = 0.2;    // [s], the initialiser's first search range
+  double onset_td_search_step = 0.04;    // [s]
+  double onset_td_decisive_cost = 10.0;  // Ceres cost (half the robust chi-square)
 
   // VINS-Mono keys (estimate_td, td, rolling_shutter(_tr), estimate_extrinsic,
   // extrinsicRotation/Translation, acc_n.., g_norm, max_solver_time,
   // max_num_iterations, keyframe_parallax) plus td_vio's optional sigma_o,
   // num_keyframes, num_recent_frames, single_td, acc_bias_prior_sigma,
-  // td_anchor_sigma, prior_landmarks, marginalize_ended_tracks.
+  // td_anchor_sigma, prior_landmarks, marginalize_ended_tracks,
+  // onset_td_searches.
   static EstimatorOptions load(const std::string& yaml_path);
 };
 
@@ -183,7 +195,12 @@ class Estimator {
   bool buildCache(Frame* f);
   void updatePropagation();
   void triangulate();
-  void solve(EstimatorOutput* out);
+  // Returns the final cost.
+  double solve(EstimatorOutput* out);
+  // solve() from offsets spread around the window's own (onset_td_searches);
+  // returns the spread of the final costs.
+  double solveOverOffsets(EstimatorOutput* out);
+  void rebuildOutgrownCaches();
   void rejectOutliers();
   // After a solve: whether the newest frame pauses (see max_pause_motion_px).
   bool newestPauses() const;
@@ -221,6 +238,7 @@ class Estimator {
   double few_landmarks_since_ = std::numeric_limits<double>::infinity();
   std::vector<std::pair<int, Eigen::Vector3d>> retired_;
   bool holding_still_ = false;  // started at rest, no frame has moved yet
+  int onset_searches_left_ = 0;  // solveOverOffsets calls still to come (started at rest)
 };
 
 }  // namespace td_vio
