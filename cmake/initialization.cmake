@@ -43,13 +43,14 @@ if(CATKIN_ENABLE_TESTING)
     add_custom_command(OUTPUT ${TD_VIO_SIM_DATA}/${scenario}/td.csv
       COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/td_vio_simulate
               --scenario ${CMAKE_CURRENT_SOURCE_DIR}/test/initialization/${scenario}.yaml --seed 0
-              --out ${TD_VIO_SIM_DATA}/${scenario} --no-bag
+              --out ${TD_VIO_SIM_DATA}/${scenario} --no-bag ${ARGN}
       DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/initialization/${scenario}.yaml ${TD_VIO_SIM_SOURCES}
       COMMENT "td_vio: simulating ${scenario}")
     add_custom_target(td_vio_sim_${scenario} DEPENDS ${TD_VIO_SIM_DATA}/${scenario}/td.csv)
   endmacro()
   td_vio_init_sim_dataset(init_v1_02_s10)
   td_vio_init_sim_dataset(init_v1_01_takeoff)
+  td_vio_init_sim_dataset(init_v1_03_s34_tdm120 --seed 79)
 
   macro(td_vio_init_gtest name)
     td_vio_gtest(${name} ${ARGN})
@@ -64,7 +65,7 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_init_gtest(test_init_static_start test/initialization/test_static_start.cpp)
   td_vio_init_gtest(test_init_initializer test/initialization/test_initializer.cpp)
   td_vio_sim_dataset(ci_v1_03_rs30_td60)
-  add_dependencies(test_init_initializer td_vio_sim_ci_v1_03_rs30_td60)
+  add_dependencies(test_init_initializer td_vio_sim_ci_v1_03_rs30_td60 td_vio_sim_init_v1_03_s34_tdm120)
   td_vio_init_gtest(test_init_april test/initialization/test_initializer_april.cpp)
   target_link_libraries(test_init_april td_vio_initialization_ros)
   td_vio_gtest(test_initial_state_conversions test/ros/test_initial_state_conversions.cpp)

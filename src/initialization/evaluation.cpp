@@ -134,6 +134,7 @@ ReplayOutcome replayInitializer(const InitRecording& rec, const InitializerOptio
       out.initialised = true;
       out.state = st;
       out.t_init = f.stamp;
+      out.diagnostics = d;
       if (!rec.gt.empty()) out.error = evaluateInitialState(st, rec.gt, rec.td_true);
       break;
     }

@@ -273,6 +273,13 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     // A refinement that fails or leaves the window off the images started too
     // far away: the aligned window (what VINS-Mono hands over) goes on, and
     // the estimator refines it with the next frames.
+    if (ok && d.refinement.rms_px > opt_.max_window_rms_px) {
+      std::ostringstream ss;
+      ss.precision(3);
+      ss << "the aligned window does not fit the images: reprojection RMS " << d.refinement.rms_px
+         << " px after the refinement (max " << opt_.max_window_rms_px << "); offset " << td * 1e3 << " ms";
+      return fail("refinement", ss.str());
+    }
     d.refinement_used = ok && d.refinement.rms_px <= opt_.max_refined_rms_px;
     if (d.refinement_used) {
       xc = std::move(refined);

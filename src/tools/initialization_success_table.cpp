@@ -151,10 +151,14 @@ int main(int argc, char** argv) {
           if (r.initialised) t_init_sum += r.t_init - rec.frames.front().stamp, ++n_init;
         }
         if (verbose)
-          std::printf("%-40s td %+4.0f ms  %-36s %s  t %.2f s  scale %.3f  g %.2f deg  v %.3f m/s  td est %+.1f ms  %s\n",
+          std::printf("%-40s td %+4.0f ms  %-36s %s  t %.2f s  scale %.3f  g %.2f deg  v %.3f m/s  td est %+.1f ms"
+                      "  scale sigma %.1f %%  td contrast %.2f sigma %.1f ms  window rms %.2f px (refined: %s)  %s\n",
                       dir.c_str(), rec.td_true * 1e3, kMethodNames[m], ok ? "OK  " : "FAIL",
                       r.initialised ? r.t_init - rec.frames.front().stamp : -1.0, r.error.scale,
                       r.error.gravity_deg, r.error.velocity, r.initialised ? r.state.td * 1e3 : NAN,
+                      100.0 * r.diagnostics.alignment.scale_sigma / std::max(1e-12, r.diagnostics.alignment.scale),
+                      r.diagnostics.td.contrast, 1e3 * r.diagnostics.td.sigma, r.diagnostics.refinement.rms_px,
+                      r.diagnostics.refinement_used ? "kept" : "not kept",
                       r.initialised ? "" : r.last_why_not.c_str());
       }
     }

@@ -277,3 +277,23 @@ TEST(Initializer, SuccessCriterionScoresTdAtZeroOffsetToo) {
   e.td = 0.002, e.scale = 0.06;
   EXPECT_FALSE(initSucceeded(e));
 }
+
+// V1_03 at -120 ms: the first attempt's offset search is inconclusive, and
+// the window aligned at the YAML's td (0) passes VINS-Mono's gates (positive
+// scale, |g| within 1 m/s^2) with a scale 3 % of the truth and gravity 37 deg
+// off. Even refined, it stays 141 px off the images: it is refused, and a
+// later attempt, whose search sees the offset, hands over the right state.
+TEST(Initializer, RefusesAWindowAlignedAtAWrongOffset) {
+  const InitRecording rec = loadSimulatorRun(init_test::simDir("init_v1_03_s34_tdm120"));
+  InitializerOptions opt = InitializerOptions::load(rec.config);
+  opt.td_initial = 0.0;
+  const ReplayOutcome r = replayInitializer(rec, opt);
+  ASSERT_TRUE(r.initialised) << r.last_why_not;
+  const InitError e = evaluateInitialState(r.state, rec.gt, rec.td_true);
+  std::printf("initialised %.2f s after the first frame: td %.1f ms (true %.1f), scale error %.3f, gravity %.2f deg\n",
+              r.t_init - rec.frames.front().stamp, 1e3 * r.state.td, 1e3 * rec.td_true, e.scale, e.gravity_deg);
+  EXPECT_TRUE(initSucceeded(e));
+  EXPECT_NEAR(r.state.td, rec.td_true, 0.01);
+  EXPECT_LT(r.diagnostics.refinement.rms_px, opt.max_window_rms_px);
+  EXPECT_LT(r.t_init - rec.frames.front().stamp, 4.0);
+}

@@ -61,6 +61,7 @@ struct ReplayOutcome {
   int attempts = 0;
   double ms_mean = 0.0, ms_max = 0.0;  // per attempt that reached SfM
   std::string last_why_not;
+  InitializerDiagnostics diagnostics;  // of the accepted attempt
 };
 
 // Feeds the recording in time order (IMU up to each frame's stamp plus the
