@@ -1005,6 +1005,38 @@ std::vector<WindowFrameState> Estimator::window() const {
   return out;
 }
 
+Eigen::Matrix4d Estimator::priorGaugeInformation(bool at_linearisation_point) const {
+  if (!prior_) return Eigen::Matrix4d::Zero();
+  std::set<const double*> frames, landmarks;
+  for (const auto& f : window_) frames.insert(f->x);
+  for (const auto& [id, l] : landmarks_) landmarks.insert(l.p_w_f);
+  const Marginalization& m = *prior_;
+  const Eigen::Vector3d e_z = Eigen::Vector3d::UnitZ();  // gravity's axis in the world
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(m.jacobian().cols(), 4);
+  int row = 0;
+  for (size_t i = 0; i < m.keptBlocks().size(); ++i) {
+    const double* b = m.keptBlocks()[i];
+    const int ambient = m.keptSizes()[i];
+    const double* x = at_linearisation_point ? m.linearisationPoint()[i].data() : b;
+    if (frames.count(b)) {
+      // p, v turn with the world; q = q_w_b exp(dtheta): dtheta = R_w_b^T e_z.
+      const Vector3d p(x + kFrameP), v(x + kFrameV);
+      const Matrix3d R_w_b = Eigen::Map<const Quaterniond>(x + kFrameQ).normalized().toRotationMatrix();
+      N.block<3, 3>(row, 0).setIdentity();
+      N.block<3, 1>(row, 3) = e_z.cross(p);
+      N.block<3, 1>(row + 3, 3) = R_w_b.transpose() * e_z;
+      N.block<3, 1>(row + 6, 3) = e_z.cross(v);
+    } else if (landmarks.count(b)) {
+      const Vector3d p(x);
+      N.block<3, 3>(row, 0).setIdentity();
+      N.block<3, 1>(row, 3) = e_z.cross(p);
+    }  // biases, the extrinsic and td do not change with the world frame
+    row += tangentSize(ambient);
+  }
+  const Eigen::MatrixXd JN = m.jacobian() * N;
+  return JN.transpose() * JN;
+}
+
 std::map<int, Eigen::Vector3d> Estimator::landmarks() const {
   std::map<int, Eigen::Vector3d> out;
   for (const auto& [id, l] : landmarks_)

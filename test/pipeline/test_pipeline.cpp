@@ -18,6 +18,10 @@ struct RunResult {
   double td_rms_after_10s = NAN;
   int estimated = 0, resets = 0;
   double solve_p50 = NAN;
+  // The prior's information along the gauge directions (yaw; x, y, z summed)
+  // after every frame: at the prior's linearisation point and at the
+  // current estimates (Estimator::priorGaugeInformation).
+  std::vector<double> yaw_info_lin, yaw_info_now, pos_info_lin, pos_info_now;
 };
 
 RunResult run(const std::string& name, bool estimate_td, bool use_initializer = false,
@@ -58,6 +62,7 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   for (const SimulatedFrameTime& ft : readSimulatorTdCsv(dir + "/td.csv")) true_td[ft.stamp_ns] = ft.td + row_shift;
   size_t next_imu = 0;
   std::vector<EstimatorOutput> outs;
+  std::vector<Eigen::Matrix4d> gauge_lin, gauge_now;
   const double t_start = images.front().stamp_ns * 1e-9;
   for (const ImageEntry& e : images) {
     const double t = e.stamp_ns * 1e-9;
@@ -66,12 +71,24 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
     // The initialiser gets everything and waits for motion itself.
     if (!use_initializer && t < t_start + 6.0 && !pipeline.estimator().initialized()) continue;
     pipeline.addImage(cv::imread(e.path, cv::IMREAD_GRAYSCALE), t);
-    for (const auto& o2 : pipeline.poll()) outs.push_back(o2);
+    for (const auto& o2 : pipeline.poll()) {
+      outs.push_back(o2);
+      const Eigen::Matrix4d lin = pipeline.estimator().priorGaugeInformation(true);
+      const Eigen::Matrix4d now = pipeline.estimator().priorGaugeInformation(false);
+      gauge_lin.push_back(lin);
+      gauge_now.push_back(now);
+    }
   }
   while (next_imu < imu.size()) pipeline.addImu(imu[next_imu++]);
   for (const auto& o2 : pipeline.poll()) outs.push_back(o2);
 
   RunResult r;
+  for (size_t i = 0; i < gauge_lin.size(); ++i) {
+    r.yaw_info_lin.push_back(gauge_lin[i](3, 3));
+    r.yaw_info_now.push_back(gauge_now[i](3, 3));
+    r.pos_info_lin.push_back(gauge_lin[i].topLeftCorner<3, 3>().trace());
+    r.pos_info_now.push_back(gauge_now[i].topLeftCorner<3, 3>().trace());
+  }
   r.estimated = static_cast<int>(outs.size());
   r.resets = pipeline.stats().resets;
   std::vector<double> solve;
@@ -114,6 +131,29 @@ constexpr double kMaxAteEndedTracks = 0.0065;
 // the row correction: 0.049 / 0.053 / 0.051 m and 9.0 / 2.5 / 3.3 ms.
 constexpr double kMaxAteRollingShutter = 0.035, kMaxTdRmsRollingShutter = 0.003;
 
+// The window's gauge (world position and yaw) is seen by no measurement:
+// only the gauge prior of the first window holds it, and marginalising can
+// pass that information on or lose it, never add to it. At the prior's
+// linearisation point, its information along the gauge must therefore never
+// grow (a factor whose Jacobian is not gauge-invariant adds some). At the
+// current estimates it differs by what linearising the prior elsewhere
+// invents: measured at most 0.15 % on the +60 ms flight; 1 % fails.
+void expectNoInventedGaugeInformation(const RunResult& r) {
+  ASSERT_GT(r.yaw_info_lin.size(), 100u);
+  double worst = 0.0;
+  for (size_t i = 0; i < r.yaw_info_lin.size(); ++i) {
+    if (i > 0) {
+      EXPECT_LE(r.pos_info_lin[i], r.pos_info_lin[i - 1] * (1 + 1e-6)) << "frame " << i;
+      EXPECT_LE(r.yaw_info_lin[i], r.yaw_info_lin[i - 1] * (1 + 1e-6)) << "frame " << i;
+    }
+    worst = std::max(worst, std::abs(r.yaw_info_now[i] / r.yaw_info_lin[i] - 1.0));
+  }
+  std::printf("  gauge information of the prior: yaw %.3g -> %.3g, position %.3g -> %.3g; at the estimates within %.2f %%\n",
+              r.yaw_info_lin.front(), r.yaw_info_lin.back(), r.pos_info_lin.front(), r.pos_info_lin.back(),
+              100.0 * worst);
+  EXPECT_LT(worst, 0.01);
+}
+
 }  // namespace
 
 TEST(Pipeline, SimulatedFlightWithoutOffset) {
@@ -129,6 +169,7 @@ TEST(Pipeline, SimulatedFlightWith60msOffset) {
   EXPECT_EQ(r.resets, 0);
   EXPECT_LT(r.ate, kMaxAte);
   EXPECT_LT(r.td_rms_after_10s, kMaxTdRms);
+  expectNoInventedGaugeInformation(r);
 }
 
 // marginalize_ended_tracks: a track that ended leaves with its observations

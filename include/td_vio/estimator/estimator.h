@@ -180,6 +180,14 @@ class Estimator {
   std::map<int, Eigen::Vector3d> landmarks() const;
   // Oldest first.
   std::vector<WindowFrameState> window() const;
+  // The information the marginalisation prior holds along the window's gauge
+  // directions (a translation x, y, z of the world and a rotation about
+  // gravity, in that order), which no measurement observes: J N, with N the
+  // gauge directions at the prior's linearisation point (only what the gauge
+  // prior of the first window put there) or at the current estimates (what
+  // the solver sees; more is information the prior invented by being
+  // linearised elsewhere). Zero without a prior.
+  Eigen::Matrix4d priorGaugeInformation(bool at_linearisation_point) const;
   // Triangulated landmarks that left the window during the last processFrame.
   const std::vector<std::pair<int, Eigen::Vector3d>>& retiredLandmarks() const { return retired_; }
 
