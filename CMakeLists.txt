@@ -25,7 +25,11 @@ generate_dynamic_reconfigure_options(cfg/Estimator.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES td_vio_core td_vio_ros td_vio_nodelets
+  # Every installed library: the ROS-free core, initialiser, estimator,
+  # pipeline and output files; their ROS adapters; the nodelets.
+  LIBRARIES td_vio_core td_vio_initialization td_vio_estimator td_vio_pipeline td_vio_output
+            td_vio_ros td_vio_initialization_ros td_vio_estimator_ros
+            td_vio_nodelets td_vio_initialization_nodelets td_vio_estimator_nodelets
   CATKIN_DEPENDS ${TD_VIO_CATKIN_DEPS} message_runtime
 )
 
@@ -139,7 +143,7 @@ endif()
 # Modules kept in their own CMake files (one owner each). Each defines its
 # library (ROS-free core part and nodelets), tools and tests; the test helpers
 # above (td_vio_gtest, td_vio_sim_dataset, TD_VIO_SIM_DATA) are available to them.
-include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/initialization.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/estimator.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/initialization.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/estimator.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/ros_product.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/robustness.cmake)
