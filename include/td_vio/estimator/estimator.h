@@ -88,10 +88,11 @@ struct EstimatorOptions {
   // Started from rest, the images have said nothing about td yet, and the
   // first motion can pull the window's td into a wrong minimum (a start
   // 120 ms off went to -236 ms and reset). From the first frame that moves,
-  // the window is solved from offsets spread over +-onset_td_search_range,
-  // onset_td_search_step apart, around its own, and the lowest cost is kept;
-  // until one such search is decisive (the costs differ by at least
-  // onset_td_decisive_cost), for at most onset_td_searches frames (0: never).
+  // the window is solved from its own offset and from offsets spread over
+  // +-onset_td_search_range, onset_td_search_step apart, around it; another
+  // offset's solution replaces its own when its cost is lower by at least
+  // onset_td_decisive_cost. Until one search is decisive (its costs differ by
+  // that much), for at most onset_td_searches frames (0: never).
   int onset_td_searches = 20;
   double onset_td_search_range = 0.2;    // [s], the initialiser's first search range
   double onset_td_search_step = 0.04;    // [s]

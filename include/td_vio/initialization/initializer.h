@@ -70,12 +70,13 @@ struct InitializerOptions {
   // focal) is at most this, else the aligned one is handed over (SfM's own
   // bound is max_final_rms_px).
   double max_refined_rms_px = 5.0;
-  // A window that even the refinement leaves this far off the images (25x
-  // SfM's bound, about 6 deg) was aligned at a wrong offset or scale: it is
-  // refused, not handed over. Aligned 120 ms off with an inconclusive search,
-  // such windows had 140-170 px, scale 2-3 % of the truth and gravity 34-42
-  // deg off; the worst window handed over right had 21 px.
-  double max_window_rms_px = 50.0;
+  // A window that even the refinement leaves this far off the images was
+  // aligned at a wrong offset or scale: it is refused, not handed over.
+  // Aligned 120 ms off with an inconclusive search, such windows had
+  // 141-173 px, a scale 2-3 % of the truth and gravity 34-42 deg off; windows
+  // the estimator went on from had up to 22 px on EuRoC flights and up to
+  // 77 px on slow handheld starts (BENCHMARKS.md).
+  double max_window_rms_px = 100.0;
   // After the alignment: a short visual-inertial bundle adjustment of the
   // window (poses, velocities, biases, landmarks; gravity and td held).
   bool enable_refinement = true;
