@@ -81,6 +81,10 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_rostest(euroc_launch
     ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/euroc_launch
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
+  # The same with use_nodelets:=false: three plain nodes.
+  td_vio_rostest(euroc_launch_plain
+    ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/euroc_launch_plain
+    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} feature_tracker_node initializer_node estimator_node)
 endif()
 
 if(CATKIN_ENABLE_TESTING)

@@ -32,15 +32,16 @@
     </node>
   </group>
 
-  <!-- The same graph as three processes (messages are then serialised). -->
+  <!-- The same graph as three processes (messages are then serialised);
+       each required, as the manager is: one that cannot start stops the launch. -->
   <group unless="$(arg use_nodelets)">
-    <node pkg="td_vio" type="feature_tracker_node" name="feature_tracker" output="screen">
+    <node pkg="td_vio" type="feature_tracker_node" name="feature_tracker" output="screen" required="true">
       <param name="config_file" value="$(arg config_path)"/>
     </node>
-    <node pkg="td_vio" type="initializer_node" name="td_vio_initializer" output="screen">
+    <node pkg="td_vio" type="initializer_node" name="td_vio_initializer" output="screen" required="true">
       <param name="config_file" value="$(arg config_path)"/>
     </node>
-    <node pkg="td_vio" type="estimator_node" name="vins_estimator" output="screen">
+    <node pkg="td_vio" type="estimator_node" name="vins_estimator" output="screen" required="true">
       <param name="config_file" value="$(arg config_path)"/>
       <param name="output_path" value="$(arg output_path)" if="$(eval arg('output_path') != '')"/>
     </node>

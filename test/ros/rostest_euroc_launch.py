@@ -4,12 +4,17 @@ bag with a +60 ms camera-IMU offset, played by rosbag play. Checks that
 odometry arrives, TF resolves at the corrected stamps t_k + td_k and matches
 the odometry, the recorded path's ATE is within the estimator's bounds, td is
 found, the other VINS-Mono topics arrive, vins_result_no_loop.csv parses, and the
-features and initial state pass between the nodelets without copies."""
+features and initial state pass between the nodelets without copies. With
+~plain_nodes (euroc.launch use_nodelets:=false) the same graph runs as three
+processes, which is checked instead of the copies."""
 import os
 import sys
 import unittest
+from xmlrpc.client import ServerProxy
 
 import numpy as np
+import rosgraph
+import rosnode
 import rospy
 import rostest
 import tf2_ros
@@ -29,6 +34,7 @@ class EurocLaunchTest(unittest.TestCase):
         cls.data = rospy.get_param("~data")
         cls.out = rospy.get_param("~output_path")
         cls.true_td = rospy.get_param("~true_td")
+        cls.plain_nodes = rospy.get_param("~plain_nodes", False)
         cls.rec = EstimatorRecorder()
         for topic, cls_ in [("/vins_estimator/imu_propagate", Odometry), ("/vins_estimator/path", Path),
                             ("/vins_estimator/camera_pose", Odometry),
@@ -52,7 +58,20 @@ class EurocLaunchTest(unittest.TestCase):
         stamp, address, _ = msg.data.split()
         cls.addresses.setdefault(probe, {})[stamp] = address
 
-    def test_zero_copy_in_the_manager(self):
+    def test_graph_layout(self):
+        if self.plain_nodes:
+            # Three processes, none of them the test's.
+            pids = {}
+            for node in ("/feature_tracker", "/td_vio_initializer", "/vins_estimator"):
+                api = rosnode.get_api_uri(rosgraph.Master(rospy.get_name()), node)
+                self.assertTrue(api, node + " is not running")
+                code, _, pid = ServerProxy(api).getPid(rospy.get_name())
+                self.assertEqual(code, 1, node)
+                pids[node] = pid
+            self.assertEqual(len(set(pids.values())), 3, pids)
+            self.assertNotIn(os.getpid(), pids.values())
+            self.assertEqual(self.addresses, {})  # no manager, no probes
+            return
         # Features and the initial state reach every nodelet of the manager as one object.
         for a, b in (("frame_probe_a", "frame_probe_b"), ("state_probe_a", "state_probe_b")):
             got_a, got_b = self.addresses.get(a, {}), self.addresses.get(b, {})

@@ -19,11 +19,12 @@ def free_port():
         return s.getsockname()[1]
 
 
-def launch(config, timeout=60):
+def launch(config, timeout=60, use_nodelets=True):
     assert os.path.exists(SETUP), "build td_vio first (scripts/setup.sh): " + SETUP
     port = free_port()
     cmd = ("source %s && export ROS_MASTER_URI=http://localhost:%d && "
-           "exec roslaunch -p %d td_vio euroc.launch config_path:=%s" % (SETUP, port, port, config))
+           "exec roslaunch -p %d td_vio euroc.launch config_path:=%s use_nodelets:=%s"
+           % (SETUP, port, port, config, "true" if use_nodelets else "false"))
     env = dict(os.environ, PATH="/usr/bin:/bin:" + os.environ.get("PATH", ""))
     # Ends by itself when the required manager stops; the timeout catches a launch that runs on.
     return subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=timeout, env=env)
@@ -51,6 +52,17 @@ def test_missing_required_key_is_named(tmp_path, key):
     assert "missing required key '%s'" % key in out, out[-3000:]
     assert str(bad) in out
     assert "REQUIRED process" in out  # the launch stopped, not just one nodelet
+
+
+def test_plain_nodes_stop_on_a_missing_key(tmp_path):
+    # use_nodelets:=false: the node that cannot start is required too.
+    bad = tmp_path / "without_imu_topic.yaml"
+    bad.write_text("".join(l for l in open(EUROC).read().splitlines(True) if not l.startswith("imu_topic:")))
+    r = launch(str(bad), use_nodelets=False)
+    out = r.stdout + r.stderr
+    assert "missing required key 'imu_topic'" in out, out[-3000:]
+    assert str(bad) in out
+    assert "REQUIRED process" in out
 
 
 def test_missing_config_file_is_named(tmp_path):
