@@ -48,6 +48,7 @@
 #include <tf2_ros/transform_broadcaster.h>
 
 #include <deque>
+#include <map>
 #include <memory>
 #include <mutex>
 
@@ -172,6 +173,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
       restart(message);
       estimator_ = std::make_unique<Estimator>(estimator_->options());
       recent_.clear();
+      image_stamps_.clear();
       r = estimator_->addImu(s);
     }
     if (!accepted(r)) {
@@ -184,7 +186,9 @@ class EstimatorNodelet : public nodelet::Nodelet {
     processQueue();
   }
 
-  void onFeatureFrame(const FeatureFrame::ConstPtr& msg) { onFrame(ros_adapter::fromFeatureFrame(*msg)); }
+  void onFeatureFrame(const FeatureFrame::ConstPtr& msg) {
+    onFrame(ros_adapter::fromFeatureFrame(*msg), msg->header.stamp);
+  }
 
   void onPointCloud(const sensor_msgs::PointCloudConstPtr& msg) {
     TrackedFrame f;
@@ -194,14 +198,16 @@ class EstimatorNodelet : public nodelet::Nodelet {
       NODELET_ERROR_THROTTLE(2.0, "features at %.6f dropped: %s", msg->header.stamp.toSec(), e.what());
       return;
     }
-    onFrame(f);
+    onFrame(f, msg->header.stamp);
   }
 
-  void onFrame(const TrackedFrame& f) {
+  void onFrame(const TrackedFrame& f, const ros::Time& image_stamp) {
     std::lock_guard<std::mutex> lock(mutex_);
     recent_.push_back(f);
+    image_stamps_[f.stamp] = image_stamp;
     // Enough for the initialiser's window (and the pixels of keyframe_point).
     while (recent_.size() > 100) recent_.pop_front();
+    image_stamps_.erase(image_stamps_.begin(), image_stamps_.lower_bound(recent_.front().stamp));
     if (estimator_->initialized()) {
       queue_.push_back(f);
       processQueue();
@@ -222,6 +228,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
     std::lock_guard<std::mutex> lock(mutex_);
     restart("the image stream jumped (/feature_tracker/restart)");
     recent_.clear();
+    image_stamps_.clear();
   }
 
   // Starts the window from the initialiser's state once its frames are here.
@@ -327,8 +334,9 @@ class EstimatorNodelet : public nodelet::Nodelet {
         visualization_msgs::MarkerArray::ConstPtr(ros_adapter::cameraFrustum(t, p_w_c, q_w_c, frustum_size_)));
     extrinsic_pub_.publish(nav_msgs::Odometry::ConstPtr(
         ros_adapter::toOdometry(t, out.p_b_c, q_b_c, Eigen::Vector3d::Zero(), "camera")));
-    td_pub_.publish(TimeOffsetStamped::ConstPtr(
-        ros_adapter::toTimeOffset(out.stamp, out.td, estimator_->options().sigma_o)));
+    TimeOffsetStamped::Ptr td = ros_adapter::toTimeOffset(out.stamp, out.td, estimator_->options().sigma_o);
+    td->header.stamp = imageStamp(out.stamp);
+    td_pub_.publish(TimeOffsetStamped::ConstPtr(td));
     tf_.sendTransform(transform(t, "world", "body", out.p_w_b_corrected, out.q_w_b_corrected));
     tf_.sendTransform(transform(t, "body", "camera", out.p_b_c, q_b_c));
 
@@ -350,12 +358,16 @@ class EstimatorNodelet : public nodelet::Nodelet {
       const WindowFrameState& kf = window[window.size() - 2];
       if (kf.keyframe && kf.stamp > last_keyframe_stamp_) {
         last_keyframe_stamp_ = kf.stamp;
-        keyframe_pose_pub_.publish(nav_msgs::Odometry::ConstPtr(ros_adapter::toOdometry(
-            kf.stamp, kf.p_w_b_corrected, kf.q_w_b_corrected, kf.state.v_w_b, "body")));
+        nav_msgs::Odometry::Ptr pose =
+            ros_adapter::toOdometry(kf.stamp, kf.p_w_b_corrected, kf.q_w_b_corrected, kf.state.v_w_b, "body");
+        pose->header.stamp = imageStamp(kf.stamp);
+        keyframe_pose_pub_.publish(nav_msgs::Odometry::ConstPtr(pose));
         for (const TrackedFrame& f : recent_)
-          if (f.stamp == kf.stamp)
-            keyframe_point_pub_.publish(
-                sensor_msgs::PointCloud::ConstPtr(ros_adapter::keyframePoints(kf.stamp, kf, f, landmarks)));
+          if (f.stamp == kf.stamp) {
+            sensor_msgs::PointCloud::Ptr points = ros_adapter::keyframePoints(kf.stamp, kf, f, landmarks);
+            points->header.stamp = pose->header.stamp;
+            keyframe_point_pub_.publish(sensor_msgs::PointCloud::ConstPtr(points));
+          }
       }
     }
     if (writer_) {
@@ -378,6 +390,12 @@ class EstimatorNodelet : public nodelet::Nodelet {
     }
   }
 
+  // The received stamp of the image at t (seconds), or t itself.
+  ros::Time imageStamp(double t) const {
+    auto it = image_stamps_.find(t);
+    return it != image_stamps_.end() ? it->second : ros::Time(t);
+  }
+
   EstimatorOptions options_;
   std::unique_ptr<Estimator> estimator_;
   std::unique_ptr<TrajectoryWriter> writer_;
@@ -385,6 +403,10 @@ class EstimatorNodelet : public nodelet::Nodelet {
   boost::recursive_mutex reconfigure_mutex_;
   std::unique_ptr<dynamic_reconfigure::Server<EstimatorConfig>> reconfigure_;
   std::deque<TrackedFrame> recent_;  // received frames (initialisation, keyframe pixels)
+  // Their images' stamps as received: messages stamped with an image's time
+  // carry it to the nanosecond (a pose graph pairs them with the image by
+  // stamp; through double seconds it moves by up to 0.1 us).
+  std::map<double, ros::Time> image_stamps_;
   std::deque<TrackedFrame> queue_;   // waiting for the estimator (IMU not there yet)
   InitialStateMsg::ConstPtr pending_init_;
   double last_keyframe_stamp_ = -1.0;

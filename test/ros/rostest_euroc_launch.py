@@ -4,7 +4,9 @@ bag with a +60 ms camera-IMU offset, played by rosbag play. Checks that
 odometry arrives, TF resolves at the corrected stamps t_k + td_k and matches
 the odometry, the recorded path's ATE is within the estimator's bounds, td is
 found, the other VINS-Mono topics arrive, vins_result_no_loop.csv parses, and the
-features and initial state pass between the nodelets without copies. With
+features and initial state pass between the nodelets without copies, and what
+VINS-Mono's pose_graph reads (keyframe_pose, keyframe_point, extrinsic, the
+image topic) holds its contract. With
 ~plain_nodes (euroc.launch use_nodelets:=false) the same graph runs as three
 processes, which is checked instead of the copies."""
 import os
@@ -19,12 +21,12 @@ import rospy
 import rostest
 import tf2_ros
 from nav_msgs.msg import Odometry, Path
-from sensor_msgs.msg import PointCloud
+from sensor_msgs.msg import Image, PointCloud
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from vio_launch_checks import EstimatorRecorder, ate_rmse  # noqa: E402
+from vio_launch_checks import EstimatorRecorder, PoseGraphProbe, ate_rmse, read_vins_yaml  # noqa: E402
 
 
 class EurocLaunchTest(unittest.TestCase):
@@ -36,6 +38,8 @@ class EurocLaunchTest(unittest.TestCase):
         cls.true_td = rospy.get_param("~true_td")
         cls.plain_nodes = rospy.get_param("~plain_nodes", False)
         cls.rec = EstimatorRecorder()
+        cls.config = read_vins_yaml(os.path.join(cls.data, "vins_config.yaml"))
+        cls.pose_graph = PoseGraphProbe(cls.config["image_topic"])
         for topic, cls_ in [("/vins_estimator/imu_propagate", Odometry), ("/vins_estimator/path", Path),
                             ("/vins_estimator/camera_pose", Odometry),
                             ("/vins_estimator/camera_pose_visual", MarkerArray),
@@ -80,6 +84,48 @@ class EurocLaunchTest(unittest.TestCase):
             for stamp in common:
                 self.assertEqual(got_a[stamp], got_b[stamp], "%s copied at %s" % (a, stamp))
         self.assertGreater(len(self.addresses["frame_probe_a"]), 150)
+
+    def test_pose_graph_contract(self):
+        # VINS-Mono's pose_graph pairs each keyframe_pose with the image and the
+        # keyframe_point of the same stamp, reads channel i of the points as
+        # (normalised x, y, pixel u, v, feature id) and places the camera with
+        # the extrinsic.
+        g = self.pose_graph
+        with g.lock:
+            poses, points, images, extrinsic = list(g.poses), dict(g.points), set(g.image_stamps), g.extrinsic
+        self.assertGreater(len(poses), 10)
+        self.assertIsNotNone(extrinsic, "/vins_estimator/extrinsic never arrived")
+        p_b_c, R_b_c = extrinsic
+        np.testing.assert_allclose(p_b_c, self.config["extrinsicTranslation"], atol=1e-6)
+        np.testing.assert_allclose(R_b_c, self.config["extrinsicRotation"], atol=1e-6)
+        width, height = self.config["image_width"], self.config["image_height"]
+        errors = []
+        with_points = 0
+        for stamp, p_w_b, R_w_b in poses:
+            self.assertIn(stamp, images, "keyframe_pose at %d ns: no image with that stamp (nearest %+d ns away)"
+                          % (stamp, min((i - stamp for i in images), key=abs)))
+            self.assertIn(stamp, points, "keyframe_pose at %d ns: no keyframe_point with that stamp" % stamp)
+            p_w_f, channels = points[stamp]
+            with_points += len(p_w_f) > 0  # none at rest, before anything is triangulated
+            self.assertEqual(len(channels), len(p_w_f))
+            R_w_c, p_w_c = R_w_b @ R_b_c, p_w_b + R_w_b @ p_b_c
+            for p, values in zip(p_w_f, channels):
+                self.assertEqual(len(values), 5)
+                x, y, u, v, feature_id = values
+                self.assertEqual(feature_id, round(feature_id))
+                self.assertTrue(0 <= u < width and 0 <= v < height, (u, v))
+                p_c = R_w_c.T @ (p - p_w_c)
+                self.assertGreater(p_c[2], 0.0)
+                errors.append(np.hypot(p_c[0] / p_c[2] - x, p_c[1] / p_c[2] - y))
+        self.assertGreater(with_points, 0.8 * len(poses))
+        rospy.loginfo("pose graph contract: %d keyframes (%d with points), reprojection median %.5f, p90 %.5f",
+                      len(poses), with_points, np.median(errors), np.percentile(errors, 90))
+        # The point seen from the keyframe's pose lands on its observation: the
+        # pose is the one at the image's capture (t_k + td_k). Measured median
+        # 0.00022 (0.1 px on the 460 px focal), p90 0.0007; a pose 60 ms off
+        # would miss by about the rotation over 60 ms, on this flight 0.017 rad
+        # (median; 0.006-0.033 from p10 to p90 of the ground truth).
+        self.assertLess(np.median(errors), 0.002)
 
     def test_odometry_arrives(self):
         self.assertTrue(self.started, "no odometry within 60 s")

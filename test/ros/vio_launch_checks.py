@@ -1,11 +1,13 @@
 """Shared pieces of td_vio's launch tests: recording the estimator's output,
 ground truth, and the ATE of the recorded path (SE(3) Umeyama alignment)."""
+import re
 import threading
 import time
 
 import numpy as np
 import rospy
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Image, PointCloud
 from visualization_msgs.msg import Marker
 
 from td_vio.msg import TimeOffsetStamped
@@ -30,6 +32,68 @@ def ate_rmse(stamps, p_est, gt_path):
     R = U @ S @ Vt
     aligned = (R @ (est - mu_e).T).T + mu_r
     return float(np.sqrt(((aligned - ref) ** 2).sum(1).mean())), int(inside.sum())
+
+
+def read_vins_yaml(path):
+    """The keys of a VINS-Mono YAML the launch tests compare with: topics, image
+    size and the extrinsic (R_b_c, p_b_c)."""
+    text = open(path).read()
+
+    def scalar(key):
+        return re.search(r"^%s:\s*\"?([^\"\n]*)\"?" % key, text, re.M).group(1).strip()
+
+    def matrix(key, shape):
+        block = re.search(r"^%s:.*?data:\s*\[([^\]]*)\]" % key, text, re.M | re.S).group(1)
+        return np.array([float(v) for v in block.split(",")]).reshape(shape)
+    return {"image_topic": scalar("image_topic"), "imu_topic": scalar("imu_topic"),
+            "image_width": int(scalar("image_width")), "image_height": int(scalar("image_height")),
+            "extrinsicRotation": matrix("extrinsicRotation", (3, 3)),
+            "extrinsicTranslation": matrix("extrinsicTranslation", (3,))}
+
+
+def rotation(q):
+    """Rotation matrix of a geometry_msgs quaternion."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+class PoseGraphProbe:
+    """Subscribes as VINS-Mono's pose_graph does: keyframe poses and points,
+    the extrinsic and the image topic, keyed by stamp [ns]."""
+
+    def __init__(self, image_topic):
+        self.lock = threading.Lock()
+        self.poses = []         # (stamp, p_w_b, R_w_b)
+        self.points = {}        # stamp -> (world points, channel values)
+        self.image_stamps = []
+        self.extrinsic = None   # (p_b_c, R_b_c)
+        self.subs = [
+            rospy.Subscriber("/vins_estimator/keyframe_pose", Odometry, self._pose, queue_size=1000),
+            rospy.Subscriber("/vins_estimator/keyframe_point", PointCloud, self._points, queue_size=1000),
+            rospy.Subscriber("/vins_estimator/extrinsic", Odometry, self._extrinsic, queue_size=10),
+            rospy.Subscriber(image_topic, Image, self._image, queue_size=1000, buff_size=2 ** 24),
+        ]
+
+    def _pose(self, m):
+        p = m.pose.pose.position
+        with self.lock:
+            self.poses.append((m.header.stamp.to_nsec(), np.array([p.x, p.y, p.z]), rotation(m.pose.pose.orientation)))
+
+    def _points(self, m):
+        with self.lock:
+            self.points[m.header.stamp.to_nsec()] = ([np.array([p.x, p.y, p.z]) for p in m.points],
+                                                     [list(c.values) for c in m.channels])
+
+    def _extrinsic(self, m):
+        p = m.pose.pose.position
+        with self.lock:
+            self.extrinsic = (np.array([p.x, p.y, p.z]), rotation(m.pose.pose.orientation))
+
+    def _image(self, m):
+        with self.lock:
+            self.image_stamps.append(m.header.stamp.to_nsec())
 
 
 class EstimatorRecorder:
