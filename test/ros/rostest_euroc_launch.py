@@ -21,7 +21,7 @@ import rospy
 import rostest
 import tf2_ros
 from nav_msgs.msg import Odometry, Path
-from sensor_msgs.msg import Image, PointCloud
+from sensor_msgs.msg import PointCloud
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
