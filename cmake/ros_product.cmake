@@ -27,6 +27,8 @@ td_vio_node(feature_tracker_node td_vio/FeatureTrackerNodelet)
 td_vio_node(initializer_node td_vio/InitializerNodelet)
 td_vio_node(estimator_node td_vio/EstimatorNodelet)
 
+# roslaunch with an exit code (1 when a required node died), on the PATH as roslaunch is.
+catkin_install_python(PROGRAMS src/tools/td_vio_launch DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
 install(TARGETS td_vio_output td_vio_estimator_ros td_vio_estimator_nodelets
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})

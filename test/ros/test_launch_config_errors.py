@@ -1,8 +1,10 @@
 """euroc.launch with a broken VINS-Mono YAML stops with a message naming the
 file and the key (or the missing file) instead of running without a pose.
 The required manager takes the launch down (roslaunch itself exits 0 then,
-as it does whenever a required process ends; td_vio_run exits 1)."""
+as it does whenever a required process ends; td_vio_launch, the roslaunch
+wrapper, exits 1, as td_vio_run does)."""
 import os
+import signal
 import socket
 import subprocess
 
@@ -19,12 +21,17 @@ def free_port():
         return s.getsockname()[1]
 
 
-def launch(config, timeout=60, use_nodelets=True):
+def launch_command(config, use_nodelets=True, wrapper=False, extra=""):
     assert os.path.exists(SETUP), "build td_vio first (scripts/setup.sh): " + SETUP
     port = free_port()
-    cmd = ("source %s && export ROS_MASTER_URI=http://localhost:%d && "
-           "exec roslaunch -p %d td_vio euroc.launch config_path:=%s use_nodelets:=%s"
-           % (SETUP, port, port, config, "true" if use_nodelets else "false"))
+    return ("source %s && export ROS_MASTER_URI=http://localhost:%d && "
+            "exec %s -p %d td_vio euroc.launch config_path:=%s use_nodelets:=%s %s"
+            % (SETUP, port, "td_vio_launch" if wrapper else "roslaunch", port, config,
+               "true" if use_nodelets else "false", extra))
+
+
+def launch(config, timeout=60, use_nodelets=True, wrapper=False):
+    cmd = launch_command(config, use_nodelets, wrapper)
     env = dict(os.environ, PATH="/usr/bin:/bin:" + os.environ.get("PATH", ""))
     # Ends by itself when the required manager stops; the timeout catches a launch that runs on.
     return subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=timeout, env=env)
@@ -63,6 +70,33 @@ def test_plain_nodes_stop_on_a_missing_key(tmp_path):
     assert "missing required key 'imu_topic'" in out, out[-3000:]
     assert str(bad) in out
     assert "REQUIRED process" in out
+
+
+def test_wrapper_exits_1_when_a_required_node_dies(tmp_path):
+    bad = tmp_path / "without_imu_topic.yaml"
+    bad.write_text("".join(l for l in open(EUROC).read().splitlines(True) if not l.startswith("imu_topic:")))
+    r = launch(str(bad), wrapper=True)
+    assert r.returncode == 1, (r.returncode, (r.stdout + r.stderr)[-3000:])
+    assert "missing required key 'imu_topic'" in r.stdout
+    assert "td_vio_launch: REQUIRED process [" in r.stderr
+
+
+def test_wrapper_exits_0_when_interrupted(tmp_path):
+    # A launch that runs (waiting for data) and is stopped by Ctrl-C.
+    env = dict(os.environ, PATH="/usr/bin:/bin:" + os.environ.get("PATH", ""))
+    cmd = launch_command(EUROC, wrapper=True, extra="output_path:=%s" % tmp_path)
+    p = subprocess.Popen(["bash", "-c", cmd], stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True, env=env)
+    seen = []
+    for line in p.stdout:
+        seen.append(line)
+        if "estimator on" in line:  # the estimator nodelet is up
+            break
+    assert any("estimator on" in l for l in seen), "".join(seen)[-3000:]
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=60)
+    assert p.returncode == 0, (p.returncode, out[-3000:])
+    assert "REQUIRED process" not in out
 
 
 def test_missing_config_file_is_named(tmp_path):
