@@ -1,9 +1,9 @@
 """Shared pieces of td_vio's launch tests: recording the estimator's output,
 ground truth, and the ATE of the recorded path (SE(3) Umeyama alignment)."""
-import re
 import threading
 import time
 
+import cv2
 import numpy as np
 import rospy
 from nav_msgs.msg import Odometry
@@ -37,18 +37,15 @@ def ate_rmse(stamps, p_est, gt_path):
 def read_vins_yaml(path):
     """The keys of a VINS-Mono YAML the launch tests compare with: topics, image
     size and the extrinsic (R_b_c, p_b_c)."""
-    text = open(path).read()
-
-    def scalar(key):
-        return re.search(r"^%s:\s*\"?([^\"\n]*)\"?" % key, text, re.M).group(1).strip()
-
-    def matrix(key, shape):
-        block = re.search(r"^%s:.*?data:\s*\[([^\]]*)\]" % key, text, re.M | re.S).group(1)
-        return np.array([float(v) for v in block.split(",")]).reshape(shape)
-    return {"image_topic": scalar("image_topic"), "imu_topic": scalar("imu_topic"),
-            "image_width": int(scalar("image_width")), "image_height": int(scalar("image_height")),
-            "extrinsicRotation": matrix("extrinsicRotation", (3, 3)),
-            "extrinsicTranslation": matrix("extrinsicTranslation", (3,))}
+    fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
+    try:
+        return {"image_topic": fs.getNode("image_topic").string(), "imu_topic": fs.getNode("imu_topic").string(),
+                "image_width": int(fs.getNode("image_width").real()),
+                "image_height": int(fs.getNode("image_height").real()),
+                "extrinsicRotation": fs.getNode("extrinsicRotation").mat(),
+                "extrinsicTranslation": fs.getNode("extrinsicTranslation").mat().reshape(3)}
+    finally:
+        fs.release()
 
 
 def rotation(q):
