@@ -3,6 +3,7 @@
 add_library(td_vio_initialization
   src/initialization/sfm.cpp
   src/initialization/time_offset_search.cpp
+  src/initialization/extrinsic_rotation_calibration.cpp
   src/initialization/visual_inertial_alignment.cpp
   src/initialization/visual_inertial_refinement.cpp
   src/initialization/static_start.cpp
@@ -61,6 +62,7 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_init_gtest(test_init_sfm test/initialization/test_sfm.cpp)
   td_vio_init_gtest(test_init_alignment test/initialization/test_visual_inertial_alignment.cpp)
   td_vio_init_gtest(test_init_time_offset test/initialization/test_time_offset_search.cpp)
+  td_vio_init_gtest(test_init_extrinsic_rotation test/initialization/test_extrinsic_rotation_calibration.cpp)
   td_vio_init_gtest(test_init_refinement test/initialization/test_visual_inertial_refinement.cpp)
   td_vio_init_gtest(test_init_static_start test/initialization/test_static_start.cpp)
   td_vio_init_gtest(test_init_initializer test/initialization/test_initializer.cpp)

@@ -6,6 +6,7 @@
 
 #include <opencv2/core/eigen.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -43,8 +44,11 @@ InitializerOptions InitializerOptions::load(const std::string& yaml_path) {
   o.g_norm = imu.g_norm;
   o.td_initial = imu.td;
   const YamlReader y(yaml_path);
-  cv::cv2eigen(y.matrix("extrinsicRotation", 3, 3), o.R_b_c);
-  cv::cv2eigen(y.matrix("extrinsicTranslation", 3, 1), o.p_b_c);
+  o.estimate_extrinsic = y.integer("estimate_extrinsic");
+  if (o.estimate_extrinsic != 2 || y.has("extrinsicRotation"))
+    cv::cv2eigen(y.matrix("extrinsicRotation", 3, 3), o.R_b_c);
+  if (o.estimate_extrinsic != 2 || y.has("extrinsicTranslation"))
+    cv::cv2eigen(y.matrix("extrinsicTranslation", 3, 1), o.p_b_c);
   o.rolling_shutter = imu.rolling_shutter;
   o.rolling_shutter_tr = imu.rolling_shutter_tr;
   if (o.rolling_shutter) o.image_height = y.number("image_height");
@@ -52,13 +56,15 @@ InitializerOptions InitializerOptions::load(const std::string& yaml_path) {
   return o;
 }
 
-Initializer::Initializer(const InitializerOptions& options) : opt_(options) {}
+Initializer::Initializer(const InitializerOptions& options)
+    : opt_(options), R_b_c_(options.R_b_c), R_b_c_known_(options.estimate_extrinsic != 2) {}
 
 void Initializer::reset() {
   window_.clear();
   imu_ = ImuBuffer();
   last_attempt_stamp_ = -1e300;
   last_why_not_.clear();
+  rotation_pairs_.clear();  // their IMU is gone
 }
 
 bool Initializer::addImu(const ImuSample& s) { return accepted(imu_.push(s)); }
@@ -78,8 +84,11 @@ void Initializer::addFrame(const TrackedFrame& frame) {
       window_.erase(window_.begin() + (n - 2));
   }
   while (static_cast<int>(window_.size()) > opt_.window_size) window_.pop_front();
-  // Keep the IMU the window and the offset search can still ask for.
-  if (!imu_.empty()) imu_.dropBefore(window_.front().stamp - opt_.td_search.range - 0.5);
+  // Keep the IMU the window, the offset search and the rotation calibration
+  // can still ask for.
+  double oldest = window_.front().stamp;
+  if (!rotation_pairs_.empty()) oldest = std::min(oldest, rotation_pairs_.front().t0);
+  if (!imu_.empty()) imu_.dropBefore(oldest - opt_.td_search.range - 0.5);
 }
 
 bool Initializer::tryInitialize(InitialState* out, std::string* why_not, InitializerDiagnostics* diag) {
@@ -87,9 +96,13 @@ bool Initializer::tryInitialize(InitialState* out, std::string* why_not, Initial
   // Standing still: the state is known without parallax (and the SfM could
   // not find any). Cheap, so tried on every frame.
   const StaticStartCheck rest = checkStaticStart(window_, imu_, opt_.td_initial, opt_.sfm.focal, opt_.static_start);
-  if (rest.still) {
+  // A start from rest needs the rotation: nothing at rest calibrates it, and
+  // the estimator would start from the YAML's guess (estimate_extrinsic 1) or
+  // from nothing (2).
+  const bool rotation_ready = opt_.estimate_extrinsic == 0 || R_b_c_calibrated_;
+  if (rest.still && rotation_ready) {
     if (diag) diag->rest = rest;
-    *out = staticInitialState(window_, rest, opt_.td_initial, opt_.td_sigma_unobserved, opt_.g_norm, opt_.R_b_c,
+    *out = staticInitialState(window_, rest, opt_.td_initial, opt_.td_sigma_unobserved, opt_.g_norm, R_b_c_,
                               opt_.p_b_c);
     if (diag) diag->stage = "done";
     last_why_not_.clear();
@@ -113,7 +126,10 @@ bool Initializer::tryInitialize(InitialState* out, std::string* why_not, Initial
   }
   if (diag) diag->attempted = windowFull();
   if (diag) diag->rest = rest;
-  if (!ok && !windowFull() && opt_.static_start.enabled) why += "; not at rest: " + rest.why_not;
+  if (!ok && !windowFull() && opt_.static_start.enabled)
+    why += rotation_ready ? "; not at rest: " + rest.why_not
+                          : "; no start from rest before the camera-IMU rotation is calibrated (estimate_extrinsic " +
+                                std::to_string(opt_.estimate_extrinsic) + ")";
   if (windowFull()) {
     last_attempt_stamp_ = window_.back().stamp;
     // A notice is news once: repeated until the next attempt, it is a reason.
@@ -175,13 +191,37 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   d.ms_sfm = msSince(t0);
   if (!sfm_ok) return fail("sfm", "SfM: " + why);
 
+  // estimate_extrinsic 1 and 2: the camera-IMU rotation from the frame pairs
+  // of this and the earlier windows (each interval once), at the YAML's td,
+  // then again at the offset found with it. Until the pairs determine it, 1
+  // goes on with the YAML's guess and 2 waits.
+  Eigen::Matrix3d R_b_c = R_b_c_;
+  const bool calibrating = opt_.estimate_extrinsic != 0 && !R_b_c_calibrated_;
+  bool calibrated = false;
+  if (calibrating) {
+    for (const CameraRotationPair& p : consecutiveRotationPairs(stamps, d.sfm.q_c0_c))
+      if (rotation_pairs_.empty() || p.t0 >= rotation_pairs_.back().t1 - 1e-9) rotation_pairs_.push_back(p);
+    while (rotation_pairs_.front().t0 < stamps.back() - opt_.extrinsic_rotation_span) rotation_pairs_.pop_front();
+  }
+  auto calibrateRotation = [&](double at_td) {
+    const auto t = std::chrono::steady_clock::now();
+    const std::vector<CameraRotationPair> pairs(rotation_pairs_.begin(), rotation_pairs_.end());
+    std::string why_rotation;
+    calibrated = calibrateExtrinsicRotation(imu_, pairs, at_td, opt_.extrinsic_rotation, &d.extrinsic, &why_rotation);
+    d.ms_extrinsic += msSince(t);
+    R_b_c = calibrated ? d.extrinsic.R_b_c : R_b_c_;
+    if (!calibrated && !R_b_c_known_) why = why_rotation;
+    return calibrated || R_b_c_known_;
+  };
+  if (calibrating && !calibrateRotation(opt_.td_initial)) return fail("extrinsic", why);
+
   // Time offset from the rotations (with the gyroscope bias).
   t0 = std::chrono::steady_clock::now();
   double td = opt_.td_initial;
   double td_sigma = opt_.td_sigma_unobserved;
   Eigen::Vector3d bg = Eigen::Vector3d::Zero();
   if (opt_.enable_td_search) {
-    const bool ok = searchTimeOffset(imu_, stamps, d.sfm.q_c0_c, opt_.R_b_c, opt_.td_search, &d.td, &why);
+    const bool ok = searchTimeOffset(imu_, stamps, d.sfm.q_c0_c, R_b_c, opt_.td_search, &d.td, &why);
     d.ms_td = msSince(t0);
     // Widened only while the cost still falls towards the edge (10 % below
     // anything 30 ms or more inside), not for the flat curve of a window
@@ -209,13 +249,14 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   }
   d.td_used = td;
   d.td_sigma_used = td_sigma;
+  if (calibrating && td != opt_.td_initial && !calibrateRotation(td)) return fail("extrinsic", why);
 
   // Preintegration between the camera times t_k + td, gyroscope bias, alignment.
   t0 = std::chrono::steady_clock::now();
   Eigen::Vector3d ba = Eigen::Vector3d::Zero();
   std::vector<AlignmentFrame> af(K);
   for (int k = 0; k < K; ++k) {
-    af[k].R_c0_b = d.sfm.q_c0_c[k].toRotationMatrix() * opt_.R_b_c.transpose();
+    af[k].R_c0_b = d.sfm.q_c0_c[k].toRotationMatrix() * R_b_c.transpose();
     af[k].p_c0_c = d.sfm.p_c0_c[k];
   }
   std::vector<Preintegration> pre;
@@ -267,7 +308,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     const double len0 = windowLength(xc);
     std::vector<NavState> refined = xc;
     std::map<int, Eigen::Vector3d> refined_points = p_w_f;
-    const bool ok = refineVisualInertial(&refined, &refined_points, frames, shared, opt_.R_b_c, opt_.p_b_c, g_w,
+    const bool ok = refineVisualInertial(&refined, &refined_points, frames, shared, R_b_c, opt_.p_b_c, g_w,
                                          opt_.refinement, &d.refinement, &why);
     d.ms_refine = msSince(t0);
     // A refinement that fails or leaves the window off the images started too
@@ -293,7 +334,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   st.td_sigma = td_sigma;
   st.stamps = stamps;
   st.g_w = g_w;
-  st.R_b_c = opt_.R_b_c;
+  st.R_b_c = R_b_c;
   st.p_b_c = opt_.p_b_c;
   st.scale = scale;
   st.states.resize(K);
@@ -323,6 +364,11 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   for (const auto& kv : p_w_f) st.p_w_f[kv.first] = R_fix * (kv.second - origin);
   d.stage = "done";
   d.ms_total = msSince(t_start);
+  if (calibrated) {
+    R_b_c_ = R_b_c;
+    R_b_c_known_ = R_b_c_calibrated_ = true;
+    rotation_pairs_.clear();
+  }
   *out = std::move(st);
   return true;
 }

@@ -1,5 +1,7 @@
 #include "td_vio/io/trajectory_writer.h"
 
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/core/persistence.hpp>
 #include <unistd.h>
 
 #include <cmath>
@@ -69,6 +71,16 @@ void TrajectoryWriter::write(const EstimatorOutput& o, const RunHealth& health) 
   td_bias_.flush();
   timing_.flush();
   if (!vins_ || !tum_ || !td_bias_ || !timing_) throw std::runtime_error("writing to " + dir_ + " failed");
+}
+
+void TrajectoryWriter::writeExtrinsic(const EstimatorOutput& o) const {
+  const std::string path = dir_ + "/extrinsic_parameter.csv";
+  cv::FileStorage fs(path, cv::FileStorage::WRITE);
+  if (!fs.isOpened()) throw std::runtime_error("cannot write " + path);
+  cv::Mat R, t;
+  cv::eigen2cv(o.R_b_c, R);
+  cv::eigen2cv(o.p_b_c, t);
+  fs << "extrinsicRotation" << R << "extrinsicTranslation" << t;
 }
 
 }  // namespace td_vio

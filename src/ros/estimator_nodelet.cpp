@@ -373,6 +373,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
     if (writer_) {
       try {
         writer_->write(out, RunHealth{estimator_->imu().size(), queue_.size()});
+        if (estimator_->options().estimate_extrinsic != 0) writer_->writeExtrinsic(out);
       } catch (const std::exception& e) {
         NODELET_ERROR_THROTTLE(10.0, "%s", e.what());
       }

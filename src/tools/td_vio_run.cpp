@@ -34,6 +34,8 @@
 #include <sensor_msgs/Imu.h>
 #include <sensor_msgs/PointCloud.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <condition_variable>
 #include <cmath>
@@ -45,6 +47,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 using namespace td_vio;
@@ -268,6 +271,7 @@ int main(int argc, char** argv) {
     std::vector<AteResult> play_ate;
     std::vector<double> solve;
     double final_td = NAN;
+    std::optional<EstimatorOutput> last;
     RunSummary summary;
     size_t resets_seen = 0;
     auto write = [&](const std::vector<EstimatorOutput>& outs) {
@@ -279,6 +283,7 @@ int main(int argc, char** argv) {
         play.push_back(o);
         solve.push_back(o.solve_ms);
         final_td = o.td;
+        last = o;
       }
     };
 
@@ -445,6 +450,14 @@ int main(int argc, char** argv) {
       summary.set("ate_poses", play_ate.back().matched);
     }
     if (std::isnan(summary.timeToFirstEstimate())) summary.set("waiting_reason", pipeline.initializerReason());
+    if (last && pipeline.estimator().options().estimate_extrinsic != 0) {
+      writer.writeExtrinsic(*last);
+      const Eigen::AngleAxisd aa(last->R_b_c);
+      std::printf("  extrinsic estimated (estimate_extrinsic %d): rotation %.2f deg about (%.3f %.3f %.3f), "
+                  "translation (%.4f %.4f %.4f) m, in extrinsic_parameter.csv\n",
+                  pipeline.estimator().options().estimate_extrinsic, aa.angle() * 180.0 / M_PI, aa.axis().x(),
+                  aa.axis().y(), aa.axis().z(), last->p_b_c.x(), last->p_b_c.y(), last->p_b_c.z());
+    }
     {
       std::ofstream js(out + "/summary.json");
       js << summary.json();

@@ -3,10 +3,13 @@
 #include "td_vio/pipeline/pipeline.h"
 
 #include <gtest/gtest.h>
+#include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <Eigen/Geometry>
 
 #include <fstream>
+#include <regex>
+#include <sstream>
 
 using namespace td_vio;
 using Eigen::Vector3d;
@@ -22,12 +25,14 @@ struct RunResult {
   // after every frame: at the prior's linearisation point and at the
   // current estimates (Estimator::priorGaugeInformation).
   std::vector<double> yaw_info_lin, yaw_info_now, pos_info_lin, pos_info_now;
+  Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();  // the last estimate's extrinsics
+  Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
 };
 
 RunResult run(const std::string& name, bool estimate_td, bool use_initializer = false,
-              bool marginalize_ended_tracks = false) {
+              bool marginalize_ended_tracks = false, const std::string& yaml_override = "") {
   const std::string dir = std::string(TD_VIO_SIM_DATA) + "/" + name;
-  const std::string yaml = dir + "/vins_config.yaml";
+  const std::string yaml = yaml_override.empty() ? dir + "/vins_config.yaml" : yaml_override;
   if (!std::ifstream(yaml)) {
     ADD_FAILURE() << "simulated data missing: " << dir;
     return {};
@@ -103,6 +108,7 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
       ++td_n;
     }
   }
+  if (!outs.empty()) r.R_b_c = outs.back().R_b_c, r.p_b_c = outs.back().p_b_c;
   if (outs.size() > 10) {
     // Body positions at the corrected times against ground truth there.
     r.ate = absoluteTrajectoryError(outs, gt).rmse;
@@ -203,4 +209,100 @@ TEST(Pipeline, SimulatedRollingShutterFlight) {
   EXPECT_EQ(r.resets, 0);
   EXPECT_LT(r.ate, kMaxAteRollingShutter);
   EXPECT_LT(r.td_rms_after_10s, kMaxTdRmsRollingShutter);
+}
+
+namespace {
+
+const char kExtrinsicFlight[] = "ci_v1_01_gs_tdp060";
+
+// The flight's YAML with estimate_extrinsic `mode`, the rotation turned by
+// rot_deg and the translation moved by trans_m (each about / along a fixed
+// oblique axis), or the rotation left out (estimate_extrinsic 2).
+std::string perturbedExtrinsicYaml(int mode, double rot_deg, double trans_m, bool drop_rotation,
+                                   const std::string& out_name) {
+  const std::string dir = std::string(TD_VIO_SIM_DATA) + "/" + kExtrinsicFlight;
+  std::ifstream in(dir + "/vins_config.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string text = ss.str();
+  cv::FileStorage fs(dir + "/vins_config.yaml", cv::FileStorage::READ);
+  cv::Mat R, t;
+  fs["extrinsicRotation"] >> R;
+  fs["extrinsicTranslation"] >> t;
+  Eigen::Matrix3d R_b_c;
+  Eigen::Vector3d p_b_c;
+  for (int i = 0; i < 3; ++i) {
+    p_b_c[i] = t.at<double>(i);
+    for (int j = 0; j < 3; ++j) R_b_c(i, j) = R.at<double>(i, j);
+  }
+  R_b_c = R_b_c * Eigen::AngleAxisd(rot_deg * M_PI / 180.0, Vector3d(1, 2, -1).normalized()).toRotationMatrix();
+  p_b_c += trans_m * Vector3d(1, -1, 1).normalized();
+  auto matrix = [](const std::string& key, const double* v, int rows, int cols) {
+    std::ostringstream m;
+    m.precision(12);
+    m << key << ": !!opencv-matrix\n   rows: " << rows << "\n   cols: " << cols << "\n   dt: d\n   data: [";
+    for (int i = 0; i < rows * cols; ++i) m << (i ? ", " : "") << v[i];
+    m << "]";
+    return m.str();
+  };
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R_rows = R_b_c;
+  const std::regex block_R("extrinsicRotation: !!opencv-matrix[^\\]]*\\]");
+  const std::regex block_t("extrinsicTranslation: !!opencv-matrix[^\\]]*\\]");
+  text = std::regex_replace(text, block_R, drop_rotation ? "" : matrix("extrinsicRotation", R_rows.data(), 3, 3));
+  text = std::regex_replace(text, block_t, matrix("extrinsicTranslation", p_b_c.data(), 3, 1));
+  text = std::regex_replace(text, std::regex("estimate_extrinsic: \\d"), "estimate_extrinsic: " + std::to_string(mode));
+  const std::string path = ::testing::TempDir() + out_name + ".yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+
+Eigen::Matrix3d trueRotation() {
+  cv::FileStorage fs(std::string(TD_VIO_SIM_DATA) + "/" + kExtrinsicFlight + "/vins_config.yaml", cv::FileStorage::READ);
+  cv::Mat R;
+  fs["extrinsicRotation"] >> R;
+  Eigen::Matrix3d m;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m(i, j) = R.at<double>(i, j);
+  return m;
+}
+
+Vector3d trueTranslation() {
+  cv::FileStorage fs(std::string(TD_VIO_SIM_DATA) + "/" + kExtrinsicFlight + "/vins_config.yaml", cv::FileStorage::READ);
+  cv::Mat t;
+  fs["extrinsicTranslation"] >> t;
+  return Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2));
+}
+
+double rotationErrorDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return Eigen::AngleAxisd(a.transpose() * b).angle() * 180.0 / M_PI;
+}
+
+}  // namespace
+
+// estimate_extrinsic 1 from a guess 5 deg and 3 cm off, and 2 with no
+// rotation at all (calibrated from the first windows' rotations against the
+// gyroscope) and the translation 3 cm off: the whole chain from the
+// initialiser on, against the same run with the exact extrinsics held fixed.
+// Measured: rotation 0.07 / 0.05 deg off, translation 3.8 / 2.5 mm, ATE
+// 0.0111 / 0.0095 m against 0.0076 m (1.46x / 1.25x: both start at take-off,
+// 161 / 130 frames estimated, where the exact run starts from rest, 205).
+// Starting from rest with the 5 deg guess instead gave 0.84 deg and 3.1x.
+TEST(Pipeline, ExtrinsicsRefinedAndCalibratedOnline) {
+  const RunResult exact = run(kExtrinsicFlight, true, true);
+  const Eigen::Matrix3d R_true = trueRotation();
+  const Vector3d p_true = trueTranslation();
+  for (int mode : {1, 2}) {
+    const std::string yaml = perturbedExtrinsicYaml(mode, mode == 1 ? 5.0 : 0.0, 0.03, mode == 2,
+                                                    "extrinsic_mode" + std::to_string(mode));
+    const RunResult r = run(kExtrinsicFlight, true, true, false, yaml);
+    const double rot_err = rotationErrorDeg(r.R_b_c, R_true), trans_err = (r.p_b_c - p_true).norm();
+    std::printf("  estimate_extrinsic %d: rotation error %.2f deg, translation error %.1f mm, ATE %.4f m "
+                "(exact extrinsics %.4f m)\n",
+                mode, rot_err, 1e3 * trans_err, r.ate, exact.ate);
+    EXPECT_GT(r.estimated, 115) << "mode " << mode;
+    EXPECT_EQ(r.resets, 0) << "mode " << mode;
+    EXPECT_LT(rot_err, 0.5) << "mode " << mode;
+    EXPECT_LT(trans_err, 0.01) << "mode " << mode;
+    EXPECT_LT(r.ate, 1.7 * exact.ate) << "mode " << mode;
+  }
 }

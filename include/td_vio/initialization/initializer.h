@@ -13,6 +13,7 @@
 
 #include "td_vio/frontend/feature_tracker.h"
 #include "td_vio/imu/imu_buffer.h"
+#include "td_vio/initialization/extrinsic_rotation_calibration.h"
 #include "td_vio/initialization/initial_state.h"
 #include "td_vio/initialization/sfm.h"
 #include "td_vio/initialization/static_start.h"
@@ -92,9 +93,22 @@ struct InitializerOptions {
   double g_norm = 9.81;
   Eigen::Matrix3d R_b_c = Eigen::Matrix3d::Identity();  // camera to body
   Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
+  // VINS-Mono's estimate_extrinsic. 1: R_b_c is a guess; once the frame
+  // pairs of the windows determine the rotation (extrinsic_rotation_calibration.h)
+  // the calibrated one replaces it. 2: R_b_c is not known; no window is
+  // handed over before it is calibrated. With either, no start from rest
+  // before the rotation is calibrated (as VINS-Mono, which starts in motion).
+  // The estimator refines both.
+  int estimate_extrinsic = 0;
+  ExtrinsicRotationOptions extrinsic_rotation;
+  // The frame pairs of this much data (and its IMU) are kept for the
+  // calibration: one window rarely turns about every axis.
+  double extrinsic_rotation_span = 30.0;  // [s]
 
-  // Extrinsics (extrinsicRotation, extrinsicTranslation), IMU noise, g_norm,
-  // td and the rolling shutter from a VINS-Mono YAML; the rest keeps its defaults.
+  // Extrinsics (estimate_extrinsic, extrinsicRotation, extrinsicTranslation;
+  // with estimate_extrinsic 2 both matrices may be absent: the rotation is
+  // then calibrated, the translation starts at zero), IMU noise, g_norm, td
+  // and the rolling shutter from a VINS-Mono YAML; the rest keeps its defaults.
   static InitializerOptions load(const std::string& yaml_path);
   // Wall-clock bounds for a live system (the nodelet, td_vio_run --realtime):
   // SfM bundle adjustment 30 ms per pass, refinement 50 ms. Offline runs and
@@ -110,6 +124,7 @@ struct InitializerOptions {
 struct InitializerDiagnostics {
   SfmResult sfm;
   TimeOffsetResult td;
+  ExtrinsicRotationResult extrinsic;  // estimate_extrinsic 1 and 2, until the rotation is calibrated
   AlignmentResult alignment;
   RefinementResult refinement;
   StaticStartCheck rest;        // the start-from-rest check of this call
@@ -117,7 +132,7 @@ struct InitializerDiagnostics {
   bool refinement_used = false;  // false: the refinement failed or did not fit, the aligned window was handed over
   double td_used = 0.0, td_sigma_used = 0.0;  // the offset handed over and its prior sigma [s]
   bool attempted = false;       // false: no new attempt yet (min_attempt_interval), reason of the last one
-  double ms_sfm = 0.0, ms_td = 0.0, ms_align = 0.0, ms_refine = 0.0, ms_total = 0.0;
+  double ms_sfm = 0.0, ms_extrinsic = 0.0, ms_td = 0.0, ms_align = 0.0, ms_refine = 0.0, ms_total = 0.0;
   std::string stage;  // where the attempt stopped ("done" on success)
 };
 
@@ -153,6 +168,12 @@ class Initializer {
   ImuBuffer imu_;
   double last_attempt_stamp_ = -1e300;  // newest frame of the last attempt
   std::string last_why_not_;
+  // The camera-IMU rotation: the YAML's, or calibrated once and kept (it is
+  // the rig's, not the window's) from the first window handed over with it.
+  Eigen::Matrix3d R_b_c_;
+  bool R_b_c_known_;
+  bool R_b_c_calibrated_ = false;
+  std::deque<CameraRotationPair> rotation_pairs_;  // until calibrated, in time order
 };
 
 }  // namespace td_vio

@@ -34,6 +34,10 @@ class TrajectoryWriter {
   // Appends one frame to every file and flushes, so that a run stopped by a
   // signal keeps everything written so far.
   void write(const EstimatorOutput& o, const RunHealth& health = RunHealth());
+  // extrinsic_parameter.csv, as VINS-Mono writes it when it estimates the
+  // extrinsics: the camera-IMU rotation and translation of `o`
+  // (extrinsicRotation, extrinsicTranslation; OpenCV YAML), replaced on each call.
+  void writeExtrinsic(const EstimatorOutput& o) const;
 
   const std::string& directory() const { return dir_; }
 
