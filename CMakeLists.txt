@@ -55,6 +55,7 @@ target_link_libraries(td_vio_core PUBLIC Ceres::ceres ${OpenCV_LIBS})
 add_library(td_vio_ros
   src/ros/imu_conversions.cpp
   src/ros/feature_conversions.cpp
+  src/ros/feature_input.cpp
   src/ros/image_conversions.cpp
   src/ros/nodelet_config.cpp
 )

@@ -77,11 +77,16 @@ if(CATKIN_ENABLE_TESTING)
   # looks for a node's executable in lib/td_vio, not in the sources.
   install(PROGRAMS test/ros/rostest_euroc_launch.py test/ros/rostest_reconfigure.py test/ros/rostest_rviz.py
                    test/ros/rostest_fault_recovery.py test/ros/rostest_input_faults.py test/ros/vio_launch_checks.py
+                   test/ros/rostest_april_feature_bag.py
           DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
   # rostest: euroc.launch with rosbag play: odometry, TF at t_k + td_k, ATE, files.
   td_vio_rostest(euroc_launch
     ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/euroc_launch
+    DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
+  # euroc.launch unchanged on the real April feature bag (PointCloud from another front end).
+  td_vio_rostest(april_feature_bag
+    ARGS shared_data:=${TD_VIO_SOURCE_DIR}/../shared/data output_path:=${CMAKE_BINARY_DIR}/test_output/april_feature_bag
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS})
   # The same with use_nodelets:=false: three plain nodes.
   td_vio_rostest(euroc_launch_plain

@@ -1,10 +1,8 @@
 // td_vio/EstimatorNodelet: a thin adapter over the core Estimator.
 // Subscribes to
-//   IMU (imu_topic of the YAML), the tracker's zero-copy features
-//   (~feature_topic, default /feature_tracker/feature_frame; with
-//   ~use_point_cloud, VINS-Mono's PointCloud on /feature_tracker/feature from
-//   any front end), the initialiser's state (~initial_state_topic) and
-//   /feature_tracker/restart,
+//   IMU (imu_topic of the YAML), features (td_vio's tracker, zero-copy, or
+//   VINS-Mono's PointCloud from any front end: feature_input.h), the
+//   initialiser's state (~initial_state_topic) and /feature_tracker/restart,
 // and publishes under its own name (vins_estimator in the launch files)
 // VINS-Mono's topics: odometry, imu_propagate, path, camera_pose,
 // camera_pose_visual, key_poses, point_cloud, history_cloud, keyframe_pose,
@@ -24,7 +22,6 @@
 // window sizes, estimate_td, solver limits and keyframe parallax on the next frame.
 
 #include "td_vio/EstimatorConfig.h"
-#include "td_vio/FeatureFrame.h"
 #include "td_vio/InitialStateMsg.h"
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/estimator/estimator.h"
@@ -32,6 +29,7 @@
 #include "td_vio/pipeline/imu_stream_monitor.h"
 #include "td_vio/ros/estimator_messages.h"
 #include "td_vio/ros/feature_conversions.h"
+#include "td_vio/ros/feature_input.h"
 #include "td_vio/ros/imu_conversions.h"
 #include "td_vio/ros/initial_state_conversions.h"
 #include "td_vio/ros/log_throttle.h"
@@ -113,11 +111,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
     td_pub_ = pnh.advertise<TimeOffsetStamped>("td", 100);
     path_.header.frame_id = "world";
 
-    std::string feature_topic, init_topic, reset_topic;
-    bool use_point_cloud = false;
-    pnh.param("use_point_cloud", use_point_cloud, false);
-    pnh.param<std::string>("feature_topic", feature_topic,
-                           use_point_cloud ? "/feature_tracker/feature" : "/feature_tracker/feature_frame");
+    std::string init_topic, reset_topic;
     pnh.param<std::string>("initial_state_topic", init_topic, "/td_vio_initializer/initial_state");
     pnh.param<std::string>("initializer_reset_topic", reset_topic, "/td_vio_initializer/reset");
     reset_pub_ = nh.advertise<std_msgs::Bool>(reset_topic, 10);
@@ -135,14 +129,11 @@ class EstimatorNodelet : public nodelet::Nodelet {
     reconfigure_->setCallback([this](EstimatorConfig& cfg, uint32_t) { onReconfigure(cfg); });
 
     imu_sub_ = nh.subscribe(imu_topic, 2000, &EstimatorNodelet::onImu, this, ros::TransportHints().tcpNoDelay());
-    if (use_point_cloud)
-      cloud_sub_ = nh.subscribe(feature_topic, 100, &EstimatorNodelet::onPointCloud, this);
-    else
-      frame_sub_ = nh.subscribe(feature_topic, 100, &EstimatorNodelet::onFeatureFrame, this);
+    features_.start(nh, pnh, getName(), [this](const TrackedFrame& f, const ros::Time& stamp) { onFrame(f, stamp); });
     init_sub_ = nh.subscribe(init_topic, 1, &EstimatorNodelet::onInitialState, this);
     restart_sub_ = nh.subscribe("/feature_tracker/restart", 10, &EstimatorNodelet::onRestart, this);
     NODELET_INFO("estimator on %s and %s (initial state from %s): window %d + %d, td %s (sigma_o %g), output %s",
-                 feature_topic.c_str(), imu_topic.c_str(), init_topic.c_str(), options_.num_keyframes,
+                 features_.description().c_str(), imu_topic.c_str(), init_topic.c_str(), options_.num_keyframes,
                  options_.num_recent, options_.estimate_td ? "per frame" : "fixed", options_.sigma_o,
                  writer_ ? writer_->directory().c_str() : "(none)");
   }
@@ -184,21 +175,6 @@ class EstimatorNodelet : public nodelet::Nodelet {
     }
     propagate(s);
     processQueue();
-  }
-
-  void onFeatureFrame(const FeatureFrame::ConstPtr& msg) {
-    onFrame(ros_adapter::fromFeatureFrame(*msg), msg->header.stamp);
-  }
-
-  void onPointCloud(const sensor_msgs::PointCloudConstPtr& msg) {
-    TrackedFrame f;
-    try {
-      f = ros_adapter::fromPointCloud(*msg);
-    } catch (const std::invalid_argument& e) {
-      NODELET_ERROR_THROTTLE(2.0, "features at %.6f dropped: %s", msg->header.stamp.toSec(), e.what());
-      return;
-    }
-    onFrame(f, msg->header.stamp);
   }
 
   void onFrame(const TrackedFrame& f, const ros::Time& image_stamp) {
@@ -419,7 +395,8 @@ class EstimatorNodelet : public nodelet::Nodelet {
   ImuDelta delta_;
   nav_msgs::Path path_;
   tf2_ros::TransformBroadcaster tf_;
-  ros::Subscriber imu_sub_, frame_sub_, cloud_sub_, init_sub_, restart_sub_;
+  ros::Subscriber imu_sub_, init_sub_, restart_sub_;
+  ros_adapter::FeatureInput features_;
   ros::Publisher odometry_pub_, imu_propagate_pub_, path_pub_, camera_pose_pub_, camera_visual_pub_, key_poses_pub_,
       point_cloud_pub_, history_cloud_pub_, keyframe_pose_pub_, keyframe_point_pub_, extrinsic_pub_, relo_pub_,
       td_pub_, reset_pub_;

@@ -1,19 +1,19 @@
 // td_vio/InitializerNodelet: a thin adapter over the core Initializer.
-// Subscribes to the tracker's zero-copy features and to the IMU; each frame
+// Subscribes to features (td_vio's tracker, zero-copy, or VINS-Mono's
+// PointCloud from any front end: feature_input.h) and to the IMU; each frame
 // joins the window once the IMU reaches past it by the offset search range,
 // and then it attempts to initialise, logging why not at a throttled rate. On success it publishes, under the nodelet's name:
 //   initial_state  td_vio/InitialStateMsg, latched, shared as a ConstPtr
 // and waits until a reset request arrives on
 //   reset          std_msgs/Bool (true: forget everything, initialise again)
 // Parameters: ~config_file (VINS-Mono YAML: extrinsics, IMU noise, g_norm,
-// td, imu_topic), ~feature_topic (default /feature_tracker/feature_frame),
+// td, imu_topic), ~feature_topic and ~use_point_cloud (feature_input.h),
 // ~window_size, ~enable_td_search, ~enable_covariance_weighting (optional).
 
-#include "td_vio/FeatureFrame.h"
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/initialization/initializer.h"
 #include "td_vio/pipeline/imu_stream_monitor.h"
-#include "td_vio/ros/feature_conversions.h"
+#include "td_vio/ros/feature_input.h"
 #include "td_vio/ros/imu_conversions.h"
 #include "td_vio/ros/initial_state_conversions.h"
 #include "td_vio/ros/nodelet_config.h"
@@ -46,15 +46,13 @@ class InitializerNodelet : public nodelet::Nodelet {
     pnh.param("enable_td_search", options_.enable_td_search, options_.enable_td_search);
     pnh.param("enable_covariance_weighting", options_.enable_covariance_weighting,
               options_.enable_covariance_weighting);
-    std::string feature_topic;
-    pnh.param<std::string>("feature_topic", feature_topic, "/feature_tracker/feature_frame");
     init_ = std::make_unique<Initializer>(options_);
     state_pub_ = pnh.advertise<InitialStateMsg>("initial_state", 1, true);
     reset_sub_ = pnh.subscribe("reset", 10, &InitializerNodelet::onReset, this);
     imu_sub_ = nh.subscribe(imu_topic, 2000, &InitializerNodelet::onImu, this, ros::TransportHints().tcpNoDelay());
-    feature_sub_ = nh.subscribe(feature_topic, 100, &InitializerNodelet::onFeatures, this);
+    features_.start(nh, pnh, getName(), [this](const TrackedFrame& f, const ros::Time&) { onFeatures(f); });
     NODELET_INFO("initialiser on %s and %s: window %d, td search %s (+-%.0f ms), covariance weighting %s",
-                 feature_topic.c_str(), imu_topic.c_str(), options_.window_size,
+                 features_.description().c_str(), imu_topic.c_str(), options_.window_size,
                  options_.enable_td_search ? "on" : "off", 1e3 * options_.td_search.range,
                  options_.enable_covariance_weighting ? "on" : "off");
   }
@@ -74,10 +72,10 @@ class InitializerNodelet : public nodelet::Nodelet {
     feedFrames();
   }
 
-  void onFeatures(const FeatureFrame::ConstPtr& msg) {
+  void onFeatures(const TrackedFrame& frame) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (done_) return;
-    waiting_.push_back(msg);
+    waiting_.push_back(frame);
     feedFrames();
   }
 
@@ -88,7 +86,7 @@ class InitializerNodelet : public nodelet::Nodelet {
   void feedFrames() {
     // Frames before the first IMU reading cannot be propagated from.
     while (!waiting_.empty() && !init_->imu().empty() &&
-           waiting_.front()->header.stamp.toSec() < init_->imu().front().t) {
+           waiting_.front().stamp < init_->imu().front().t) {
       if (frames_without_imu_++ == 0) NODELET_WARN("frames before the first IMU reading are dropped");
       waiting_.pop_front();
     }
@@ -97,8 +95,8 @@ class InitializerNodelet : public nodelet::Nodelet {
     const double margin =
         (o.enable_td_search ? o.td_search.range + o.td_search.coarse_step : std::abs(o.td_initial)) + 0.03;
     while (!done_ && !waiting_.empty() && !init_->imu().empty() &&
-           init_->imu().back().t >= waiting_.front()->header.stamp.toSec() + margin) {
-      init_->addFrame(ros_adapter::fromFeatureFrame(*waiting_.front()));
+           init_->imu().back().t >= waiting_.front().stamp + margin) {
+      init_->addFrame(waiting_.front());
       waiting_.pop_front();
       attempt();  // a start from rest needs no full window
     }
@@ -146,9 +144,10 @@ class InitializerNodelet : public nodelet::Nodelet {
   std::mutex mutex_;
   bool done_ = false;
   int frames_without_imu_ = 0;
-  std::deque<FeatureFrame::ConstPtr> waiting_;  // frames the IMU does not yet reach past
+  std::deque<TrackedFrame> waiting_;  // frames the IMU does not yet reach past
   ros::Publisher state_pub_;
-  ros::Subscriber imu_sub_, feature_sub_, reset_sub_;
+  ros::Subscriber imu_sub_, reset_sub_;
+  ros_adapter::FeatureInput features_;
 };
 
 }  // namespace td_vio

@@ -127,6 +127,13 @@ class EurocLaunchTest(unittest.TestCase):
         # (median; 0.006-0.033 from p10 to p90 of the ground truth).
         self.assertLess(np.median(errors), 0.002)
 
+    def test_features_from_the_own_tracker(self):
+        # The tracker's PointCloud on /feature_tracker/feature is the same frames
+        # again: the nodes must keep to feature_frame and not read it twice.
+        for node in ("/td_vio_initializer", "/vins_estimator"):
+            self.assertEqual(rospy.get_param(node + "/feature_source", ""), "/feature_tracker/feature_frame", node)
+        self.assertGreater(self.rec.counts["/feature_tracker/feature"], 0)
+
     def test_odometry_arrives(self):
         self.assertTrue(self.started, "no odometry within 60 s")
         # 10 Hz frames after initialisation (about 5 s into the 20 s bag).
