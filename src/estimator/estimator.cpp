@@ -239,6 +239,8 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
   }
   holding_still_ = init.at_rest;
   onset_searches_left_ = init.at_rest && opt_.estimate_td ? opt_.onset_td_searches : 0;
+  onset_td_center_ = init.td;
+  onset_td_chosen_ = NAN;
   Eigen::Map<Vector3d>{extrinsic_} = init.p_b_c;
   Eigen::Map<Quaterniond>{extrinsic_ + 3} = Quaterniond(init.R_b_c).normalized();
   for (const auto& [id, p] : init.p_w_f) {
@@ -523,9 +525,14 @@ double Estimator::solveOverOffsets(EstimatorOutput* out) {
   double worst_cost = -std::numeric_limits<double>::infinity();
   const int n = static_cast<int>(std::floor(opt_.onset_td_search_range / opt_.onset_td_search_step + 1e-9));
   EstimatorOutput o;
-  for (int i = 0; i <= 2 * n; ++i) {
-    // The window's own offset (the plain solve) first, then outwards.
-    const double shift = (i % 2 ? 1 : -1) * ((i + 1) / 2) * opt_.onset_td_search_step;
+  // The window's own offset (the plain solve) first, then the grid around
+  // the offset handed over, outwards: around the handed-over one, not the
+  // window's, which the first motion may already have pulled away towards
+  // a wrong minimum (and the right offset out of a grid that followed it).
+  for (int i = 0; i <= 2 * n + 1; ++i) {
+    const double candidate = onset_td_center_ + (i % 2 ? 1 : -1) * (i / 2) * opt_.onset_td_search_step;
+    const double shift = i == 0 ? 0.0 : candidate - window_.back()->x[kFrameTd];
+    if (i > 0 && std::abs(shift) < 1e-6) continue;  // the plain solve's
     // An offset the caches cannot span is not tried.
     bool spanned = true;
     for (const auto& x : start.x) spanned = spanned && std::abs(x[kFrameTd] + shift) + kImuSpanMargin <= kMaxImuHalfSpan;
@@ -962,7 +969,13 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   EstimatorOutput* o = out ? out : &local;
   if (onset_searches_left_ > 0 && !window_.back()->still) {
     --onset_searches_left_;
-    if (solveOverOffsets(o) >= opt_.onset_td_decisive_cost) onset_searches_left_ = 0;
+    // Done once two decisive frames in a row chose the same offset: the first
+    // frames of a motion can discriminate and still favour a wrong basin.
+    if (solveOverOffsets(o) >= opt_.onset_td_decisive_cost) {
+      const double chosen = window_.back()->x[kFrameTd];
+      if (std::abs(chosen - onset_td_chosen_) < opt_.onset_td_search_step) onset_searches_left_ = 0;
+      onset_td_chosen_ = chosen;
+    }
   } else {
     solve(o);
   }

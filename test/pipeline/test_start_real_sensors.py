@@ -99,27 +99,29 @@ def assert_start(summary, info, bounds):
 
 # Measured (deterministic runs, seed 0 of each bench): both benches stand
 # still at first and start from rest, the handheld first estimate 1.10 s
-# before the first motion, coverage 0.975, ATE 0.0146 m, td RMS after 5 s
-# 4.13 ms; recorded-IMU flight 1.03 s before take-off, 0.975, 0.0398 m,
-# 3.34 ms. Bounds: the delay plus 0.25 s (one initialiser attempt interval
+# before the first motion, coverage 0.975, ATE 0.0203 m, td RMS after 5 s
+# 1.88 ms; recorded-IMU flight 1.03 s before take-off, 0.975, 0.0402 m,
+# 2.83 ms. (With sigma_o 0.005, the default before: handheld ATE 0.0146 m and
+# td 4.13 ms, recorded IMU 0.0398 m and 3.34 ms; over the 30 held-out
+# handheld starts the two give the same ATE, BENCHMARKS.md.) Bounds: the delay plus 0.25 s (one initialiser attempt interval
 # and a frame: a start that waits for the first motion fails), coverage
 # 0.015 below (0.3 s of the 20 s clip), ATE and td RMS 25 % above (a
 # deterministic run; 25 % leaves room for compiler and platform differences,
 # and an estimator that is 1.5x worse fails).
-HANDHELD = dict(delay_s=-0.85, coverage=0.960, ate_m=0.0183, td_ms=5.2)
-REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.050, td_ms=4.2)
+HANDHELD = dict(delay_s=-0.85, coverage=0.960, ate_m=0.0254, td_ms=2.35)
+REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.050, td_ms=3.5)
 # From starts that are off by 5 % scale, 1 deg tilt and 40 ms of td (each
 # sign pair; the start is in motion, where a scale error means something):
 # the estimate after 10 s must be as good as from the exact state, i.e. the
 # error of the start is forgotten. Measured (seed 0): the largest difference
-# in Sim(3) scale from the exact start's is 0.6 % handheld and 0.01 %
-# recorded-IMU (goal 1 %: the bound); td RMS after 10 s at most 4.7 ms
-# handheld (exact start 3.1 ms) and 3.1 ms recorded-IMU (3.1 ms), bounds
-# 25 % above. The scale error of the exact start itself (5.0 % handheld,
-# 0.5 % recorded-IMU) is the estimator's accuracy on that motion, bounded
-# 25 % above.
-CONVERGED = {"ci_handheld": dict(scale_vs_exact=0.01, scale=0.062, td_rms_ms=5.9),
-             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0062, td_rms_ms=3.9)}
+# in Sim(3) scale from the exact start's is 0.33 % handheld and 0.00 %
+# recorded-IMU (goal 1 %: the bound); td RMS after 10 s at most 1.29 ms
+# handheld (exact start 1.29 ms) and 2.80 ms recorded-IMU (2.80 ms), bounds
+# 25 % above. The scale error of the exact start itself (4.75 % handheld,
+# 0.59 % recorded-IMU) is the estimator's accuracy on that motion, bounded
+# as before (about 25 % above 5.0 and 0.5 %).
+CONVERGED = {"ci_handheld": dict(scale_vs_exact=0.01, scale=0.062, td_rms_ms=1.6),
+             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0062, td_rms_ms=3.5)}
 START_ERRORS = [(0.05, 1.0, 0.04), (-0.05, 1.0, -0.04), (0.05, -1.0, -0.04), (-0.05, -1.0, 0.04)]
 # The estimator's window (11 frames at 10 Hz) and the speed that makes it a
 # moving start.

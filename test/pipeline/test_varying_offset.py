@@ -19,10 +19,11 @@ from td_vio_eval import metrics as tm  # noqa: E402
 
 RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
 SCENARIO = "ci_v1_01_gs_td_sin40"
-# Measured: per-frame ATE 0.0085 m, td RMS from 5 s after the first estimate
-# 1.78 ms, coverage 0.968 (a start from rest 0.59 s after the first image);
-# single td 0.029 m, 12.5 ms.
-PER_FRAME = dict(ate_m=0.0107, td_rms_ms=2.2, coverage=0.953)
+# Measured (default sigma_o 0.0025): per-frame ATE 0.0100 m, td RMS from 5 s
+# after the first estimate 3.42 ms, coverage 0.968 (a start from rest 0.59 s
+# after the first image); single td 0.029 m, 12.5 ms. With sigma_o 0.005
+# (for offsets that swing like this one): 0.0085 m, 1.78 ms.
+PER_FRAME = dict(ate_m=0.0125, td_rms_ms=4.3, coverage=0.953)
 
 
 @pytest.fixture(scope="module")
@@ -56,6 +57,6 @@ def test_per_frame_td_follows_a_varying_offset(flight, tmp_path):
     assert summary["ate_m"] < PER_FRAME["ate_m"]
     assert td_rms < PER_FRAME["td_rms_ms"]
     single, single_td_rms = run(flight, tmp_path / "single", "single")
-    # One td for the window lags the sinusoid: measured 7x the td error and 3x the ATE.
+    # One td for the window lags the sinusoid: measured 3.7x the td error and 2.9x the ATE.
     assert single_td_rms > 3.0 * td_rms
     assert single["ate_m"] > 2.0 * summary["ate_m"]

@@ -31,7 +31,7 @@ struct EstimatorOptions {
   int num_recent = 3;         // N_nkf: newest frames, before they become keyframes or leave
   bool estimate_td = true;
   bool single_td = false;     // one td shared by the window (the paper's "Ours-fix")
-  double sigma_o = 0.005;     // td random walk [s/sqrt(s)]
+  double sigma_o = 0.0025;    // td random walk [s/sqrt(s)] (BENCHMARKS.md: "The td random walk")
   double td_anchor_sigma = 0.02;   // prior left on td by a keyframe leaving the window [s]; YAML key, 0: none
   double td = 0.0;            // initial td when the initialiser gives none [s]
   bool rolling_shutter = false;
@@ -89,10 +89,12 @@ struct EstimatorOptions {
   // first motion can pull the window's td into a wrong minimum (a start
   // 120 ms off went to -236 ms and reset). From the first frame that moves,
   // the window is solved from its own offset and from offsets spread over
-  // +-onset_td_search_range, onset_td_search_step apart, around it; another
+  // +-onset_td_search_range, onset_td_search_step apart, around the one
+  // handed over (not the window's, which the motion may have pulled); another
   // offset's solution replaces its own when its cost is lower by at least
-  // onset_td_decisive_cost. Until one search is decisive (its costs differ by
-  // that much), for at most onset_td_searches frames (0: never).
+  // onset_td_decisive_cost. Until two decisive searches in a row (costs that
+  // differ by that much) end within onset_td_search_step of each other, for
+  // at most onset_td_searches frames (0: never).
   int onset_td_searches = 20;
   double onset_td_search_range = 0.2;    // [s], the initialiser's first search range
   double onset_td_search_step = 0.04;    // [s]
@@ -248,6 +250,8 @@ class Estimator {
   std::vector<std::pair<int, Eigen::Vector3d>> retired_;
   bool holding_still_ = false;  // started at rest, no frame has moved yet
   int onset_searches_left_ = 0;  // solveOverOffsets calls still to come (started at rest)
+  double onset_td_center_ = 0.0;  // the offset handed over at rest: the onset grid's centre
+  double onset_td_chosen_ = NAN;  // the newest td after the last decisive onset search
 };
 
 }  // namespace td_vio
