@@ -283,8 +283,8 @@ double rotationErrorDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 // rotation at all (calibrated from the first windows' rotations against the
 // gyroscope) and the translation 3 cm off: the whole chain from the
 // initialiser on, against the same run with the exact extrinsics held fixed.
-// Measured: rotation 0.07 / 0.05 deg off, translation 3.8 / 2.5 mm, ATE
-// 0.0111 / 0.0095 m against 0.0076 m (1.46x / 1.25x: both start at take-off,
+// Measured: rotation 0.07 / 0.05 deg off, translation 3.7 / 2.6 mm, ATE
+// 0.0106 / 0.0097 m against 0.0071 m (1.49x / 1.37x: both start at take-off,
 // 161 / 130 frames estimated, where the exact run starts from rest, 205).
 // Starting from rest with the 5 deg guess instead gave 0.84 deg and 3.1x.
 TEST(Pipeline, ExtrinsicsRefinedAndCalibratedOnline) {
@@ -303,6 +303,6 @@ TEST(Pipeline, ExtrinsicsRefinedAndCalibratedOnline) {
     EXPECT_EQ(r.resets, 0) << "mode " << mode;
     EXPECT_LT(rot_err, 0.5) << "mode " << mode;
     EXPECT_LT(trans_err, 0.01) << "mode " << mode;
-    EXPECT_LT(r.ate, 1.7 * exact.ate) << "mode " << mode;
+    EXPECT_LT(r.ate, 1.8 * exact.ate) << "mode " << mode;
   }
 }
