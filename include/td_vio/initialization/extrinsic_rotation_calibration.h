@@ -1,5 +1,5 @@
 #pragma once
-// Camera-IMU rotation from the motion (estimate_extrinsic: 2): the hand-eye
+// Camera-IMU rotation from the motion (estimate_extrinsic 1 and 2): the hand-eye
 // equation q_bi_bj * q_b_c = q_b_c * q_ci_cj over pairs of consecutive frames,
 // with the camera rotations of the SfM windows and the gyroscope's between the
 // camera times t + td. A linear solution of the stacked quaternion equations
