@@ -18,25 +18,11 @@ using Eigen::Vector3d;
 
 namespace {
 
-const Matrix3d kRbc = (Matrix3d() << 0.0148655429818, -0.999880929698, 0.00414029679422, 0.999557249008,
-                       0.0149672133247, 0.025715529948, -0.0257744366974, 0.00375618835797,
-                       0.999660727178).finished();
+const Matrix3d& kRbc = init_test::eurocRbc();
 
-// Camera rotations at the true capture times (stamp + td) from ground truth.
-std::vector<Quaterniond> cameraRotations(const std::vector<GroundTruthState>& gt,
-                                         const std::vector<double>& stamps, double td,
-                                         double noise_deg, std::mt19937* rng) {
-  std::normal_distribution<double> n(0.0, noise_deg * M_PI / 180.0);
-  std::vector<Quaterniond> q;
-  Quaterniond q0;
-  for (size_t k = 0; k < stamps.size(); ++k) {
-    const Quaterniond q_w_c = groundTruthAt(gt, stamps[k] + td).q_w_b * Quaterniond(kRbc);
-    if (k == 0) q0 = q_w_c;
-    Quaterniond qk = q0.conjugate() * q_w_c;
-    if (noise_deg > 0) qk = qk * math::expQuat(Vector3d(n(*rng), n(*rng), n(*rng)));
-    q.push_back(qk.normalized());
-  }
-  return q;
+std::vector<Quaterniond> cameraRotations(const std::vector<GroundTruthState>& gt, const std::vector<double>& stamps,
+                                         double td, double noise_deg, std::mt19937* rng) {
+  return init_test::cameraRotations(gt, stamps, td, kRbc, noise_deg, rng);
 }
 
 // Stamps of 11 frames at 10 Hz from image `first`, in the image clock of a
@@ -106,14 +92,10 @@ TEST(TimeOffsetSearch, NoisyRotationsStayWithinFiveMilliseconds) {
 
 // Real EuRoC IMU while the MAV stands still: no rotation, no offset to find.
 TEST(TimeOffsetSearch, RefusesWhenStandingStill) {
-  const std::string micro = TD_VIO_SOURCE_DIR "/../shared/data/euroc_v101_micro/mav0";
-  ImuBuffer imu;
-  for (const auto& s : readEurocImuCsv(micro + "/imu0/data.csv")) imu.push(s);
-  const auto gt = readEurocGroundTruthCsv(micro + "/state_groundtruth_estimate0/data.csv");
-  const auto images = readEurocImageCsv(micro + "/cam0/data.csv");
-  ASSERT_GE(images.size(), 60u);
-  std::vector<double> stamps;
-  for (int k = 0; k < 11; ++k) stamps.push_back(images[20 + 4 * k].stamp_ns * 1e-9);
+  const init_test::StandingStill still = init_test::standingStill();
+  const ImuBuffer& imu = still.imu;
+  const std::vector<double>& stamps = still.stamps;
+  const auto& gt = still.gt;
   std::mt19937 rng(9);
   const auto q = cameraRotations(gt, stamps, 0.0, 0.05, &rng);
   TimeOffsetResult r;
