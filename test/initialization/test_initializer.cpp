@@ -190,7 +190,9 @@ TEST(Initializer, WithoutStaticStartWaitsThroughTheStationaryStartOfV1_01) {
     ++refusals;
     const double speed = groundTruthAt(rec.gt, f.stamp).v_w_b.norm();
     // While standing still the refusal names the missing parallax.
-    if (speed < 0.01) EXPECT_NE(why.find("parallax"), std::string::npos) << why;
+    if (speed < 0.01) {
+      EXPECT_NE(why.find("parallax"), std::string::npos) << why;
+    }
   }
   ASSERT_TRUE(done) << why;
   EXPECT_GT(refusals, 5);
