@@ -113,15 +113,22 @@ REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.050, td_ms=3.5)
 # From starts that are off by 5 % scale, 1 deg tilt and 40 ms of td (each
 # sign pair; the start is in motion, where a scale error means something):
 # the estimate after 10 s must be as good as from the exact state, i.e. the
-# error of the start is forgotten. Measured (seed 0): the largest difference
-# in Sim(3) scale from the exact start's is 0.33 % handheld and 0.00 %
-# recorded-IMU (goal 1 %: the bound); td RMS after 10 s at most 1.29 ms
-# handheld (exact start 1.29 ms) and 2.80 ms recorded-IMU (2.80 ms), bounds
-# 25 % above. The scale error of the exact start itself (4.75 % handheld,
-# 0.59 % recorded-IMU) is the estimator's accuracy on that motion, bounded
-# as before (about 25 % above 5.0 and 0.5 %).
-CONVERGED = {"ci_handheld": dict(scale_vs_exact=0.01, scale=0.062, td_rms_ms=1.6),
-             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0062, td_rms_ms=3.5)}
+# error of the start is forgotten. On the handheld clip that path is chaotic:
+# each start's td moved by -0.4..+0.3 us in 0.1 us steps (44 runs, seed 0)
+# moved the Sim(3) scale after 10 s over 0.9475-0.9634 against 0.9525 from
+# the exact start (-0.50 to +1.09 %) and td RMS over 0.98-2.52 ms, mostly from
+# the (+5 %, +1 deg, +40 ms) start; the exact one stayed within 1.29-1.33 ms.
+# Another platform's floating-point rounding can land anywhere in that
+# spread. Bounds: scale within 2 % of the exact start's (1.8x the largest
+# difference; a start that kept half its 5 % error fails), td RMS of every
+# start under 3.5 ms (40 % above the largest) and of the five starts' mean
+# under 2.0 ms (measured 1.3-1.6 ms). The recorded-IMU flight shows no such
+# spread (scale difference 0.00 %, td RMS 2.80 ms from every start): the
+# goal's 1 % and 25 % above. The scale error of the exact start itself
+# (4.75 % handheld, 0.59 % recorded-IMU) is the estimator's accuracy on that
+# motion, bounded as before (about 25 % above 5.0 and 0.5 %).
+CONVERGED = {"ci_handheld": dict(scale_vs_exact=0.02, scale=0.062, td_rms_ms=3.5, td_rms_mean_ms=2.0),
+             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0062, td_rms_ms=3.5, td_rms_mean_ms=3.5)}
 START_ERRORS = [(0.05, 1.0, 0.04), (-0.05, 1.0, -0.04), (0.05, -1.0, -0.04), (-0.05, -1.0, 0.04)]
 # The estimator's window (11 frames at 10 Hz) and the speed that makes it a
 # moving start.
@@ -174,10 +181,13 @@ def test_estimator_forgets_an_uncertain_start(benches, tmp_path, bench):
         print("%s start %s at %.2f s: scale after 10 s %.4f, td RMS %.2f ms, max %.2f ms" % (
             bench, name, start, scale, td_rms, 1e3 * td_err.max()))
         assert td_rms < bounds["td_rms_ms"], (name, td_rms)
-        return scale
+        return scale, td_rms
 
-    exact = converged("exact", (0.0, 0.0, 0.0))
+    exact, td_rms_exact = converged("exact", (0.0, 0.0, 0.0))
     assert abs(exact - 1.0) < bounds["scale"], exact
+    td_rms_all = [td_rms_exact]
     for i, error in enumerate(START_ERRORS):
-        scale = converged("off%d" % i, error)
+        scale, td_rms = converged("off%d" % i, error)
+        td_rms_all.append(td_rms)
         assert abs(scale - exact) < bounds["scale_vs_exact"], (error, scale, exact)
+    assert np.mean(td_rms_all) < bounds["td_rms_mean_ms"], td_rms_all
