@@ -5,6 +5,10 @@ add_library(td_vio_estimator
   src/estimator/reprojection_factor.cpp
   src/estimator/marginalization.cpp
   src/estimator/estimator.cpp
+  src/estimator/window_problem.cpp
+  src/estimator/window_marginalization.cpp
+  src/estimator/landmarks.cpp
+  src/estimator/failure_check.cpp
 )
 target_link_libraries(td_vio_estimator PUBLIC td_vio_core)
 install(TARGETS td_vio_estimator

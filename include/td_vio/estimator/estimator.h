@@ -24,6 +24,10 @@
 #include <string>
 #include <vector>
 
+namespace ceres {
+class Problem;
+}  // namespace ceres
+
 namespace td_vio {
 
 struct EstimatorOptions {
@@ -195,37 +199,83 @@ class Estimator {
   const std::vector<std::pair<int, Eigen::Vector3d>>& retiredLandmarks() const { return retired_; }
 
  private:
-  struct Frame;
+  struct Frame;  // estimator_internal.h
   struct Landmark {
     double p_w_f[3] = {0, 0, 0};
     bool triangulated = false;
   };
-  class PropagationUpdater;
+  class PropagationUpdater;  // the rest: window_problem.cpp
+  struct SolveLayout;
+  struct WindowSnapshot;
 
+  // Construction, the frame loop and its outputs (estimator.cpp).
   std::unique_ptr<Frame> makeFrame(const TrackedFrame& f, const NavState& x, double td);
+  // The initial prior: gauge, the initialiser's td and the biases.
+  void addInitialPrior(const InitialState& init);
+  // xl moved on through pre, the IMU from its frame to the next one.
+  NavState predict(const NavState& xl, const Preintegration& pre) const;
+  // Against the newest keyframe of the window, which f is not yet part of.
+  bool isKeyframe(const Frame& f) const;
+  // solveOverOffsets() while the onset search runs, else solve().
+  void solveWindow(EstimatorOutput* out);
+  void forgetUntrackedRejections(const TrackedFrame& t);
+  NavState stateOf(const Frame& f) const;
+  double sigmaO() const;
+  void fillOutput(EstimatorOutput* out) const;
+
+  // The Ceres problem of the window (window_problem.cpp).
   bool buildCache(Frame* f);
   void updatePropagation();
-  void triangulate();
+  void rebuildOutgrownCaches();
   // Returns the final cost.
   double solve(EstimatorOutput* out);
+  // Observations of each feature id in the window.
+  std::map<int, int> observationCounts() const;
+  // The landmarks of the solve (solve_landmark_ids_) and the count the
+  // failure check follows (few_landmarks_since_).
+  void chooseSolveLandmarks(const std::map<int, int>& count);
+  void layOutSolveStates(SolveLayout* layout);
+  void addParameterBlocks(ceres::Problem* problem, SolveLayout* layout);
+  void addPriorAndMotionResiduals(ceres::Problem* problem, SolveLayout* layout);
+  // ext, landmark_at: the extrinsic's and the solve's landmarks' copies.
+  void addReprojectionResiduals(ceres::Problem* problem, double* ext, const std::map<int, double*>& landmark_at);
+  std::set<const double*> eliminatedLandmarks() const;
+  void copyBack(const SolveLayout& layout);
   // solve() from offsets spread around the window's own (onset_td_searches);
   // returns the spread of the final costs.
   double solveOverOffsets(EstimatorOutput* out);
-  void rebuildOutgrownCaches();
+  WindowSnapshot takeSnapshot();
+  void restoreSnapshot(const WindowSnapshot& s);
+  // The window's offsets moved by shift from start's, and its landmarks triangulated there.
+  void shiftOffsets(double shift, const WindowSnapshot& start);
+
+  // Landmarks (landmarks.cpp).
+  void triangulate();
   void rejectOutliers();
+
+  // Failure and pauses (failure_check.cpp).
   // After a solve: whether the newest frame pauses (see max_pause_motion_px).
   bool newestPauses() const;
   std::string checkFailure(const NavState& before) const;
+
+  // Leaving the window (window_marginalization.cpp).
   void slideWindow(double* marg_ms);
   void marginalizeOldest();
+  // The oldest frame's factors besides the prior: the IMU and td to the
+  // next frame, the td anchor, zero velocity.
+  void addOldestFrameFactors(Marginalization* m);
+  // Returns the ended tracks whose landmarks m marginalises (marginalize_ended_tracks).
+  std::set<int> addEndedTracks(Marginalization* m);
+  // The oldest frame's observations of the landmarks the prior keeps (prior_landmarks).
+  void addPriorLandmarkObservations(Marginalization* m, const std::set<int>& ended);
   void dropFrame(size_t index);
   void pruneLandmarks();
   bool inPrior(const Landmark& l) const;
   // Eliminates blocks (landmarks leaving the window) from the prior alone.
   void marginalizeFromPrior(const std::set<double*>& blocks);
-  NavState stateOf(const Frame& f) const;
-  double sigmaO() const;
-  void fillOutput(EstimatorOutput* out) const;
+  // Marginalises m into the new prior, or leaves the window without one
+  // when m keeps nothing.
+  void replacePrior(const std::shared_ptr<Marginalization>& m);
 
   EstimatorOptions opt_;
   ImuBuffer imu_;

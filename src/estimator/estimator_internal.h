@@ -1,0 +1,46 @@
+#pragma once
+// Private to the sources of td_vio's Estimator (src/estimator): the window
+// frame and the wall clock its solves and marginalisations are timed with.
+
+#include "td_vio/estimator/estimator.h"
+#include "td_vio/estimator/parameter_blocks.h"
+#include "td_vio/estimator/reprojection_factor.h"
+#include "td_vio/imu/imu_buffer.h"
+#include "td_vio/imu/preintegration.h"
+
+#include <Eigen/Core>
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <vector>
+
+namespace td_vio {
+
+namespace estimator_internal {
+
+inline double nowMs() {
+  return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace estimator_internal
+
+// --- window frame
+
+struct Estimator::Frame {
+  double stamp = 0.0;
+  bool keyframe = false;  // decided on arrival (parallax, tracked count)
+  bool promoted = false;  // left the recent zone as a keyframe
+  bool still = false;     // at rest: velocity held at zero
+  double x[kFrameSize];  // p, q, v, td
+  double b[kBiasSize];   // ba, bg
+  double* sx = x;        // where the solver keeps x and b during a solve
+  double* sb = b;
+  double td() const { return x[kFrameTd]; }
+  std::shared_ptr<Preintegration> pre_in;  // from the previous window frame to this one
+  std::vector<ImuSample> imu_in;           // its readings, kept for merging
+  std::shared_ptr<FramePropagation> prop = std::make_shared<FramePropagation>();
+  std::map<int, Eigen::Vector2d> obs;
+};
+
+}  // namespace td_vio

@@ -1,0 +1,114 @@
+// td_vio's Estimator: the checks that reset it when the estimate ran off,
+// and the detection of a pause of the newest frame.
+#include "td_vio/estimator/estimator.h"
+
+#include "estimator_internal.h"
+
+#include "td_vio/estimator/parameter_blocks.h"
+#include "td_vio/math/so3.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <vector>
+
+namespace td_vio {
+
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+std::string Estimator::checkFailure(const NavState& before) const {
+  const Frame& newest = *window_.back();
+  const NavState x = stateOf(newest);
+  if (x.ba.norm() > 2.5) return "accelerometer bias estimate above 2.5 m/s^2";
+  if (x.bg.norm() > 1.0) return "gyroscope bias estimate above 1.0 rad/s";
+  if ((x.p_w_b - before.p_w_b).norm() > 5.0) return "position jumped by more than 5 m in one frame";
+  if (math::logQuat(before.q_w_b.conjugate() * x.q_w_b).norm() > 50.0 * M_PI / 180.0)
+    return "rotation jumped by more than 50 deg in one frame";
+  if (!x.p_w_b.allFinite() || !x.v_w_b.allFinite()) return "state is not finite";
+  // Beyond the initialiser's widest offset search (0.8 s): no sensor pair
+  // td_vio expects is that far apart; the estimate ran off.
+  if (std::abs(window_.back()->td()) > 1.0) return "time offset estimate beyond 1 s";
+  // The estimate left the images behind (a burst of wrong IMU data, a
+  // diverging solve): most landmarks stop fitting at once, or none of the
+  // newest frame's many tracked features does. Bias and jump checks alone
+  // let such a run drift off for metres without a word.
+  if (solve_landmarks_ >= 30 && rejected_landmarks_ > solve_landmarks_ / 2) {
+    std::ostringstream ss;
+    ss << rejected_landmarks_ << " of " << solve_landmarks_ << " landmarks stopped fitting the estimate in one solve";
+    return ss.str();
+  }
+  // The images stopped holding the estimate: for a while almost no landmark
+  // fits although the tracker follows many features, and the window, on the
+  // IMU alone, speeds up (a wrong accelerometer bias grows the velocity
+  // without bound). Standing still and panning leaves as few landmarks (no
+  // parallax to triangulate new ones) but not the speed.
+  if (few_landmarks_since_ < newest.stamp - opt_.max_imu_only_time &&
+      x.v_w_b.norm() > opt_.max_imu_only_speed) {
+    std::ostringstream ss;
+    ss.precision(3);
+    ss << "only " << solve_landmarks_ << " landmarks fit the estimate for " << newest.stamp - few_landmarks_since_
+       << " s while " << newest.obs.size() << " features are tracked, at " << x.v_w_b.norm() << " m/s";
+    return ss.str();
+  }
+  // Only tracks the estimate has lost count: features that are not yet
+  // triangulated for want of parallax (a pan while standing still, a pause)
+  // are not a divergence.
+  int fitting = 0, lost = 0;
+  for (const auto& [id, xy] : newest.obs) {
+    auto it = landmarks_.find(id);
+    fitting += it != landmarks_.end() && it->second.triangulated;
+    lost += rejected_ids_.count(id) > 0;
+  }
+  if (newest.obs.size() >= 50 && fitting < 5 && 2 * lost >= static_cast<int>(newest.obs.size()) &&
+      window_.size() >= static_cast<size_t>(opt_.num_keyframes)) {
+    std::ostringstream ss;
+    ss << "only " << fitting << " of the newest frame's " << newest.obs.size() << " tracked features fit the estimate";
+    return ss.str();
+  }
+  return "";
+}
+
+bool Estimator::newestPauses() const {
+  const Frame& n = *window_.back();
+  const Frame* r = nullptr;
+  for (auto it = window_.rbegin(); it != window_.rend(); ++it)
+    if ((*it)->stamp <= n.stamp - opt_.still_baseline) {
+      r = it->get();
+      break;
+    }
+  if (!r) return false;
+  const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
+  const Matrix3d R_n_r = ((n.prop->state.q_w_b * q_b_c).conjugate() * (r->prop->state.q_w_b * q_b_c)).toRotationMatrix();
+  std::vector<double> moved;
+  for (const auto& [id, xy] : n.obs) {
+    auto o = r->obs.find(id);
+    if (o == r->obs.end()) continue;
+    const Vector3d p = R_n_r * Vector3d(o->second.x(), o->second.y(), 1.0);
+    if (p.z() <= 0.0) continue;
+    moved.push_back((p.head<2>() / p.z() - xy).norm() * opt_.focal);
+  }
+  if (static_cast<int>(moved.size()) < opt_.min_still_features) return false;
+  std::nth_element(moved.begin(), moved.begin() + moved.size() / 2, moved.end());
+  if (moved[moved.size() / 2] > opt_.max_pause_motion_px) return false;
+  // The IMU must agree: the lever arm of a pan moves the camera too, and so
+  // does the slow start of a walk; only the second makes the accelerometer,
+  // gravity and bias taken out, integrate to a velocity.
+  const NavState x = stateOf(*r);
+  Quaterniond q = x.q_w_b;
+  Vector3d v = Vector3d::Zero();
+  double worst = 0.0;
+  const std::vector<ImuSample> s = imu_.between(r->stamp, n.stamp);
+  for (size_t i = 1; i < s.size(); ++i) {
+    const double dt = s[i].t - s[i - 1].t;
+    const Quaterniond q1 = (q * math::expQuat(0.5 * (s[i - 1].gyr + s[i].gyr) * dt - x.bg * dt)).normalized();
+    const Vector3d a = 0.5 * (q * (s[i - 1].acc - x.ba) + q1 * (s[i].acc - x.ba));
+    v += (a - g_w_) * dt;
+    q = q1;
+    worst = std::max(worst, v.norm());
+  }
+  return worst <= opt_.max_pause_velocity;
+}
+
+}  // namespace td_vio
