@@ -39,8 +39,11 @@ bool Marginalization::marginalize() {
   std::set<double*> drop_all;
   for (const Factor& f : factors_) drop_all.insert(f.drop.begin(), f.drop.end());
   kept.erase(std::remove_if(kept.begin(), kept.end(), [&](double* b) { return drop_all.count(b) > 0; }), kept.end());
-  for (double* b : drop_all)
-    if (size_of.count(b) && std::find(dropped.begin(), dropped.end(), b) == dropped.end()) dropped.push_back(b);
+  // In the factors' order, not the addresses': the elimination order below
+  // follows this one, and addresses change from run to run.
+  for (const Factor& f : factors_)
+    for (double* b : f.blocks)
+      if (drop_all.count(b) && std::find(dropped.begin(), dropped.end(), b) == dropped.end()) dropped.push_back(b);
 
   std::map<double*, int> index;
   int m = 0;
@@ -118,10 +121,11 @@ bool Marginalization::marginalize() {
   std::vector<double*> order(dropped);
   std::stable_sort(order.begin(), order.end(),
                    [&](double* a, double* b) { return neighbours[a].size() < neighbours[b].size(); });
-  std::set<double*> separate, excluded;
+  std::vector<double*> separate;  // in that order: their updates of H round in it
+  std::set<double*> excluded;
   for (double* b : order) {
     if (excluded.count(b)) continue;
-    separate.insert(b);
+    separate.push_back(b);
     for (double* other : neighbours[b])
       if (other != b && drop_all.count(other)) excluded.insert(other);
   }

@@ -389,6 +389,76 @@ TEST(Marginalization, LandmarksEliminatedOneByOneMatchTheFullProblem) {
   EXPECT_LT((J.transpose() * m.residual() - b).norm(), 1e-8 * b.norm());
 }
 
+// The prior must not depend on where the blocks live: a landmark's array is
+// allocated anew in every run, and a result that followed the addresses
+// would differ from run to run.
+TEST(Marginalization, ResultDoesNotDependOnBlockAddresses) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  auto random = [&](int r, int c) {
+    MatrixXd m(r, c);
+    for (int i = 0; i < r; ++i)
+      for (int j = 0; j < c; ++j) m(i, j) = n01(rng);
+    return m;
+  };
+  // Blocks 0-3: frames (2-dim; 0 leaves), 4-11: landmarks (3-dim) of tracks
+  // that end, each seen by the leaving frame and two kept ones, so each is
+  // eliminated on its own and several update the same frame blocks.
+  const int frames = 4, landmarks = 8;
+  struct Term {
+    std::vector<int> blocks;
+    std::vector<MatrixXd> A;
+    VectorXd c;
+  };
+  std::vector<Term> terms;
+  auto add = [&](std::vector<int> blocks) {
+    Term t{blocks, {}, random(2, 1)};
+    for (int b : blocks) t.A.push_back(random(2, b < frames ? 2 : 3));
+    terms.push_back(t);
+  };
+  add({0});
+  for (int f = 0; f + 1 < frames; ++f) add({f, f + 1});
+  for (int l = 0; l < landmarks; ++l)
+    for (int f : {0, 1 + l % 3, 1 + (l + 1) % 3}) add({f, frames + l});
+  std::vector<double> frame_values(2 * frames), landmark_values(3 * landmarks);
+  for (double& v : frame_values) v = n01(rng);
+  for (double& v : landmark_values) v = n01(rng);
+
+  // reversed: landmark l's array at slot landmarks - 1 - l, so the blocks'
+  // address order is the other way round.
+  auto prior = [&](bool reversed, MatrixXd* J, VectorXd* r) {
+    std::vector<double> frame_store = frame_values, landmark_store(3 * landmarks);
+    std::vector<double*> block;
+    for (int f = 0; f < frames; ++f) block.push_back(frame_store.data() + 2 * f);
+    for (int l = 0; l < landmarks; ++l) {
+      double* at = landmark_store.data() + 3 * (reversed ? landmarks - 1 - l : l);
+      std::copy(landmark_values.begin() + 3 * l, landmark_values.begin() + 3 * l + 3, at);
+      block.push_back(at);
+    }
+    Marginalization m;
+    for (const Term& t : terms) {
+      std::vector<double*> blocks;
+      std::set<double*> drop;
+      for (int b : t.blocks) {
+        blocks.push_back(block[b]);
+        if (b == 0 || b >= frames) drop.insert(block[b]);
+      }
+      m.addFactor(std::make_unique<LinearFactor>(t.A, t.c), nullptr, blocks, drop);
+    }
+    ASSERT_TRUE(m.marginalize());
+    ASSERT_EQ(m.keptBlocks(), std::vector<double*>(block.begin() + 1, block.begin() + frames));
+    *J = m.jacobian();
+    *r = m.residual();
+  };
+  MatrixXd J_forward, J_reversed;
+  VectorXd r_forward, r_reversed;
+  prior(false, &J_forward, &r_forward);
+  prior(true, &J_reversed, &r_reversed);
+  ASSERT_EQ(J_forward.rows(), J_reversed.rows());
+  EXPECT_TRUE((J_forward.array() == J_reversed.array()).all()) << (J_forward - J_reversed).norm();
+  EXPECT_TRUE((r_forward.array() == r_reversed.array()).all()) << (r_forward - r_reversed).norm();
+}
+
 TEST(PoseManifold, PlusMinusRoundTrip) {
   PoseManifold m;
   const std::vector<double> x = poseBlock(Vector3d(1, 2, 3), math::expQuat(Vector3d(0.3, -0.2, 0.9)));
