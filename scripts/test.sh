@@ -74,16 +74,25 @@ if find "$REPO/test" -name 'test_*.py' | grep -q .; then
   if [ $rc -ne 0 ]; then status=1; fi
 fi
 
-# One total over all runners: gtest XML once per test case, a rostest as one
-# case (its own XML records a crashed or timed-out test node as a failure).
+# One total over all runners: gtest XML once per test case, a rostest's cases
+# from its test node's XML (rosunit-*), and the rostest's own XML (rostest-*)
+# only when it failed: it records a test node that crashed or timed out.
 read -r passed failed skipped < <(/usr/bin/python3 - "$WS/build/test_results" "$WS/pytest.xml" <<'PY'
 import glob, os, sys
 import xml.etree.ElementTree as ET
 files = glob.glob(os.path.join(sys.argv[1], "**", "gtest-*.xml"), recursive=True)
-files += glob.glob(os.path.join(sys.argv[1], "**", "rostest-*.xml"), recursive=True)
+files += glob.glob(os.path.join(sys.argv[1], "**", "rosunit-*.xml"), recursive=True)
+launches = glob.glob(os.path.join(sys.argv[1], "**", "rostest-*.xml"), recursive=True)
 if os.path.exists(sys.argv[2]):
     files.append(sys.argv[2])
 passed = failed = skipped = 0
+def broken(case):
+    return case.find("failure") is not None or case.find("error") is not None
+for f in launches:
+    try:
+        failed += sum(1 for case in ET.parse(f).getroot().iter("testcase") if broken(case))
+    except ET.ParseError:
+        failed += 1
 for f in files:
     try:
         root = ET.parse(f).getroot()
@@ -91,7 +100,7 @@ for f in files:
         failed += 1
         continue
     for case in root.iter("testcase"):
-        if case.find("failure") is not None or case.find("error") is not None:
+        if broken(case):
             failed += 1
         elif case.find("skipped") is not None or case.get("status", "run") == "notrun":
             skipped += 1
