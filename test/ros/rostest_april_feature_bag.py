@@ -27,9 +27,10 @@ class AprilFeatureBagTest(unittest.TestCase):
         cls.rec = EstimatorRecorder()
         cls.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(120.0))
         cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
-        # The bag is 71.7 s; the offline runner's first estimate comes 2.5 s in.
+        # The bag is 71.7 s, played at half rate; the offline runner's first
+        # estimate comes 2.5 s in, and the bag has 1.1 s without features.
         cls.started = cls.rec.wait_for_odometry(1, 60.0)
-        cls.rec.wait_until_quiet(4.0, 150.0)
+        cls.rec.wait_until_quiet(8.0, 300.0)
 
     def test_both_nodelets_read_the_point_cloud(self):
         for node in ("/td_vio_initializer", "/vins_estimator"):

@@ -101,6 +101,11 @@ class EurocLaunchTest(unittest.TestCase):
         width, height = self.config["image_width"], self.config["image_height"]
         errors = []
         with_points = 0
+        # A keyframe from before the probe's first image cannot be paired: on a
+        # busy machine the probe connects after the bag's first images.
+        self.assertTrue(images, "no image reached the probe")
+        poses = [p for p in poses if p[0] >= min(images)]
+        self.assertGreater(len(poses), 10)
         for stamp, p_w_b, R_w_b in poses:
             self.assertIn(stamp, images, "keyframe_pose at %d ns: no image with that stamp (nearest %+d ns away)"
                           % (stamp, min((i - stamp for i in images), key=abs)))

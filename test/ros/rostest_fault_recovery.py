@@ -34,7 +34,9 @@ class FaultRecoveryTest(unittest.TestCase):
         rospy.Subscriber("/td_vio_initializer/reset", Bool, on_reset, queue_size=10)
         rec = EstimatorRecorder()
         self.assertTrue(rec.wait_for_odometry(1, 60.0), "no odometry within 60 s")
-        rec.wait_until_quiet(5.0, 90.0)
+        # Quiet for longer than a re-initialisation takes (about 2 s of the half-
+        # rate bag), so that the test does not end inside the gap.
+        rec.wait_until_quiet(10.0, 150.0)
 
         t_burst = bag_start + burst
         stamps = np.array([o[0] for o in rec.odometry])
