@@ -5,6 +5,7 @@ add_library(td_vio_estimator
   src/estimator/reprojection_factor.cpp
   src/estimator/marginalization.cpp
   src/estimator/estimator.cpp
+  src/estimator/estimator_options.cpp
   src/estimator/window_problem.cpp
   src/estimator/window_marginalization.cpp
   src/estimator/landmarks.cpp

@@ -1,18 +1,17 @@
-// td_vio's Estimator: construction, options, initialisation, the frame loop
+// td_vio's Estimator: construction, initialisation, the frame loop
 // and what it hands out. The Ceres problem of the window is in
 // window_problem.cpp, what leaves the window in window_marginalization.cpp,
-// landmarks in landmarks.cpp, failures and pauses in failure_check.cpp.
+// landmarks in landmarks.cpp, failures and pauses in failure_check.cpp, the
+// options from the YAML in estimator_options.cpp.
 #include "td_vio/estimator/estimator.h"
 
 #include "estimator_internal.h"
 
-#include "td_vio/config/yaml_reader.h"
 #include "td_vio/estimator/parameter_blocks.h"
 #include "td_vio/estimator/prior_factors.h"
 #include "td_vio/frontend/feature_motion.h"
 
 #include <ceres/ceres.h>
-#include <Eigen/SVD>
 
 #include <algorithm>
 #include <cmath>
@@ -25,59 +24,6 @@ using Eigen::Matrix3d;
 using Eigen::Quaterniond;
 using Eigen::Vector2d;
 using Eigen::Vector3d;
-
-// --- options
-
-EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
-  const YamlReader y(yaml_path);
-  EstimatorOptions o;
-  o.estimate_td = y.integer("estimate_td") != 0;
-  o.td = y.number("td");
-  o.rolling_shutter = y.integer("rolling_shutter", 0) != 0;
-  o.rolling_shutter_tr = y.number("rolling_shutter_tr", 0.0);
-  if (o.rolling_shutter) o.image_height = y.number("image_height");
-  o.estimate_extrinsic = y.integer("estimate_extrinsic");
-  if (o.estimate_extrinsic < 0 || o.estimate_extrinsic > 2)
-    throw ConfigError(yaml_path + ": key 'estimate_extrinsic' must be 0, 1 or 2");
-  if (o.estimate_extrinsic != 2 || y.has("extrinsicRotation")) {
-    const cv::Mat R = y.matrix("extrinsicRotation", 3, 3), t = y.matrix("extrinsicTranslation", 3, 1);
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) o.R_b_c(r, c) = R.at<double>(r, c);
-      o.p_b_c[r] = t.at<double>(r);
-    }
-    Eigen::JacobiSVD<Matrix3d> svd(o.R_b_c, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    if ((o.R_b_c.transpose() * o.R_b_c - Matrix3d::Identity()).norm() > 1e-3)
-      throw ConfigError(yaml_path + ": key 'extrinsicRotation' is not a rotation matrix");
-    o.R_b_c = svd.matrixU() * svd.matrixV().transpose();
-  }
-  const ImuConfig imu = loadImuConfig(yaml_path);
-  o.noise = imu.noise;
-  o.g_norm = imu.g_norm;
-  o.max_solver_time = y.number("max_solver_time");
-  o.max_num_iterations = y.integer("max_num_iterations");
-  o.keyframe_parallax = y.number("keyframe_parallax");
-  o.sigma_o = y.number("sigma_o", o.sigma_o);
-  o.num_keyframes = y.integer("num_keyframes", o.num_keyframes);
-  o.num_recent = y.integer("num_recent_frames", o.num_recent);
-  o.single_td = y.integer("single_td", 0) != 0;
-  o.prior_landmarks = y.integer("prior_landmarks", o.prior_landmarks);
-  if (o.prior_landmarks < 0) throw ConfigError(yaml_path + ": key 'prior_landmarks' must be >= 0 (0: none)");
-  o.onset_td_searches = y.integer("onset_td_searches", o.onset_td_searches);
-  if (o.onset_td_searches < 0) throw ConfigError(yaml_path + ": key 'onset_td_searches' must be >= 0 (0: no search)");
-  o.marginalize_ended_tracks = y.integer("marginalize_ended_tracks", o.marginalize_ended_tracks ? 1 : 0) != 0;
-  o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
-  o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
-  o.gauge_prior = y.integer("gauge_prior", o.gauge_prior ? 1 : 0) != 0;
-  o.acc_bias_prior_sigma = y.number("acc_bias_prior_sigma", o.acc_bias_prior_sigma);
-  o.td_anchor_sigma = y.number("td_anchor_sigma", o.td_anchor_sigma);
-  if (!(o.td_anchor_sigma >= 0.0) || !std::isfinite(o.td_anchor_sigma))
-    throw ConfigError(yaml_path + ": key 'td_anchor_sigma' must be a finite number >= 0 (0: no anchor)");
-  if (o.num_keyframes < 2 || o.num_recent < 1)
-    throw ConfigError(yaml_path + ": num_keyframes must be >= 2 and num_recent_frames >= 1");
-  if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
-  if (o.max_num_iterations < 1) throw ConfigError(yaml_path + ": key 'max_num_iterations' must be >= 1");
-  return o;
-}
 
 Estimator::Estimator(const EstimatorOptions& options)
     : opt_(options), imu_(0.1), g_w_(0.0, 0.0, options.g_norm), loss_(new ceres::CauchyLoss(1.0)),
@@ -162,10 +108,10 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     if (it == by_stamp.end()) continue;
     auto f = makeFrame(*it->second, init.states[k], init.td);
     if (!window_.empty()) {
-      f->imu_in = imu_.between(window_.back()->stamp, f->stamp);
+      f->imu_from_previous = imu_.between(window_.back()->stamp, f->stamp);
       const NavState prev = stateOf(*window_.back());
-      f->pre_in = std::make_shared<Preintegration>(f->imu_in.front(), prev.ba, prev.bg, opt_.noise);
-      for (size_t i = 1; i < f->imu_in.size(); ++i) f->pre_in->push(f->imu_in[i]);
+      f->pre_from_previous = std::make_shared<Preintegration>(f->imu_from_previous.front(), prev.ba, prev.bg, opt_.noise);
+      for (size_t i = 1; i < f->imu_from_previous.size(); ++i) f->pre_from_previous->push(f->imu_from_previous[i]);
     }
     if (!buildCache(f.get())) continue;
     window_.push_back(std::move(f));
@@ -174,7 +120,7 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
   for (size_t k = 0; k < window_.size(); ++k) {
     const bool recent = k + opt_.num_recent >= window_.size();
     window_[k]->keyframe = true;
-    window_[k]->promoted = !recent;
+    window_[k]->in_keyframe_zone = !recent;
     window_[k]->still = init.at_rest;
   }
   holding_still_ = init.at_rest;
@@ -244,8 +190,8 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   for (size_t i = 1; i < readings.size(); ++i) pre->push(readings[i]);
   const NavState x = predict(xl, *pre);
   auto f = makeFrame(t, x, td);
-  f->pre_in = pre;
-  f->imu_in = std::move(readings);
+  f->pre_from_previous = pre;
+  f->imu_from_previous = std::move(readings);
   if (!buildCache(f.get())) return false;
   if (holding_still_) {
     int common = 0;
@@ -336,7 +282,7 @@ void Estimator::fillOutput(EstimatorOutput* out) const {
   out->stamp = f.stamp;
   out->td = f.td();
   out->state = stateOf(f);
-  const PropagatedState& s = f.prop->state;
+  const PropagatedState& s = f.propagation->state;
   out->t_corrected = s.t;
   out->p_w_b_corrected = s.p_w_b;
   out->q_w_b_corrected = s.q_w_b;
@@ -355,9 +301,9 @@ std::vector<WindowFrameState> Estimator::window() const {
     w.state = stateOf(*f);
     w.keyframe = f->keyframe;
     w.at_rest = f->still;
-    w.t_corrected = f->prop->state.t;
-    w.p_w_b_corrected = f->prop->state.p_w_b;
-    w.q_w_b_corrected = f->prop->state.q_w_b;
+    w.t_corrected = f->propagation->state.t;
+    w.p_w_b_corrected = f->propagation->state.p_w_b;
+    w.q_w_b_corrected = f->propagation->state.q_w_b;
     w.observations = f->obs;
     out.push_back(std::move(w));
   }

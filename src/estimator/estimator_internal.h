@@ -30,16 +30,18 @@ inline double nowMs() {
 struct Estimator::Frame {
   double stamp = 0.0;
   bool keyframe = false;  // decided on arrival (parallax, tracked count)
-  bool promoted = false;  // left the recent zone as a keyframe
-  bool still = false;     // at rest: velocity held at zero
+  bool in_keyframe_zone = false;  // left the recent zone as a keyframe
+  bool still = false;             // at rest: velocity held at zero
   double x[kFrameSize];  // p, q, v, td
   double b[kBiasSize];   // ba, bg
-  double* sx = x;        // where the solver keeps x and b during a solve
-  double* sb = b;
+  // Where the solver keeps x and b during a solve (a copy), else x and b.
+  double* solve_x = x;
+  double* solve_b = b;
   double td() const { return x[kFrameTd]; }
-  std::shared_ptr<Preintegration> pre_in;  // from the previous window frame to this one
-  std::vector<ImuSample> imu_in;           // its readings, kept for merging
-  std::shared_ptr<FramePropagation> prop = std::make_shared<FramePropagation>();
+  std::shared_ptr<Preintegration> pre_from_previous;  // from the previous window frame to this one
+  std::vector<ImuSample> imu_from_previous;           // its readings, kept for merging
+  // The pose at the corrected time t_k + td_k, propagated through the IMU cache.
+  std::shared_ptr<FramePropagation> propagation = std::make_shared<FramePropagation>();
   std::map<int, Eigen::Vector2d> obs;
 };
 

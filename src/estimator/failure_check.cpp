@@ -80,7 +80,7 @@ bool Estimator::newestPauses() const {
     }
   if (!r) return false;
   const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
-  const Matrix3d R_n_r = ((n.prop->state.q_w_b * q_b_c).conjugate() * (r->prop->state.q_w_b * q_b_c)).toRotationMatrix();
+  const Matrix3d R_n_r = ((n.propagation->state.q_w_b * q_b_c).conjugate() * (r->propagation->state.q_w_b * q_b_c)).toRotationMatrix();
   std::vector<double> moved;
   for (const auto& [id, xy] : n.obs) {
     auto o = r->obs.find(id);

@@ -37,7 +37,7 @@ void Estimator::triangulate() {
     std::vector<Matrix3d> R_c_w(list.size());
     std::vector<Vector3d> t_c_w(list.size());
     for (size_t i = 0; i < list.size(); ++i) {
-      const PropagatedState& s = list[i].first->prop->state;
+      const PropagatedState& s = list[i].first->propagation->state;
       const Quaterniond q_w_c = s.q_w_b * q_b_c;
       const Vector3d p_w_c = s.p_w_b + s.q_w_b * p_b_c;
       R_c_w[i] = q_w_c.toRotationMatrix().transpose();
@@ -76,7 +76,7 @@ void Estimator::rejectOutliers() {
   std::map<int, std::pair<double, int>> err;
   std::set<int> bad;
   for (const auto& f : window_) {
-    const PropagatedState& s = f->prop->state;
+    const PropagatedState& s = f->propagation->state;
     for (const auto& [id, xy] : f->obs) {
       auto it = landmarks_.find(id);
       if (it == landmarks_.end() || !it->second.triangulated) continue;

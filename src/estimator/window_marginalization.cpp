@@ -27,19 +27,19 @@ void Estimator::slideWindow(double* marg_ms) {
   // Frames beyond the recent zone become keyframes or leave.
   for (;;) {
     size_t promoted = 0;
-    while (promoted < window_.size() && window_[promoted]->promoted) ++promoted;
+    while (promoted < window_.size() && window_[promoted]->in_keyframe_zone) ++promoted;
     const size_t recent = window_.size() - promoted;
     if (recent <= static_cast<size_t>(opt_.num_recent)) break;
     Frame* f = window_[promoted].get();
     if (f->keyframe) {
-      f->promoted = true;
+      f->in_keyframe_zone = true;
     } else {
       dropFrame(promoted);
     }
   }
   for (;;) {
     size_t keyframes = 0;
-    while (keyframes < window_.size() && window_[keyframes]->promoted) ++keyframes;
+    while (keyframes < window_.size() && window_[keyframes]->in_keyframe_zone) ++keyframes;
     if (keyframes <= static_cast<size_t>(opt_.num_keyframes)) break;
     updatePropagation();
     marginalizeOldest();
@@ -76,8 +76,8 @@ void Estimator::marginalizeOldest() {
   replacePrior(m);
   window_.pop_front();
   if (!window_.empty()) {
-    window_.front()->pre_in.reset();
-    window_.front()->imu_in.clear();
+    window_.front()->pre_from_previous.reset();
+    window_.front()->imu_from_previous.clear();
   }
   for (auto& f : window_)
     for (int id : ended) f->obs.erase(id);
@@ -88,8 +88,8 @@ void Estimator::addOldestFrameFactors(Marginalization* m) {
   Frame* f0 = window_[0].get();
   if (window_.size() > 1) {
     Frame* f1 = window_[1].get();
-    if (f1->pre_in && f1->pre_in->dt() < 10.0)
-      m->addFactor(std::make_unique<ImuFactor>(f1->pre_in, g_w_), nullptr, {f0->x, f0->b, f1->x, f1->b},
+    if (f1->pre_from_previous && f1->pre_from_previous->dt() < 10.0)
+      m->addFactor(std::make_unique<ImuFactor>(f1->pre_from_previous, g_w_), nullptr, {f0->x, f0->b, f1->x, f1->b},
                    {f0->x, f0->b});
     if (opt_.estimate_td)
       m->addFactor(std::make_unique<TimeOffsetFactor>(f1->stamp - f0->stamp, sigmaO()), nullptr, {f0->x, f1->x},
@@ -125,7 +125,7 @@ std::set<int> Estimator::addEndedTracks(Marginalization* m) {
     if (seen_by.size() < 2 && !inPrior(it->second)) continue;
     double* p_w_f = it->second.p_w_f;
     for (Frame* f : seen_by)
-      m->addFactor(std::make_unique<ReprojectionFactor>(f->obs.at(id), f->prop, w), loss_.get(),
+      m->addFactor(std::make_unique<ReprojectionFactor>(f->obs.at(id), f->propagation, w), loss_.get(),
                    {f->x, extrinsic_, p_w_f}, {f0->x, p_w_f});
     ended.insert(id);
   }
@@ -151,7 +151,7 @@ void Estimator::addPriorLandmarkObservations(Marginalization* m, const std::set<
   for (size_t i = 0; i < fresh.size() && held < opt_.prior_landmarks; ++i, ++held) held_in_prior.push_back(fresh[i].second);
   const double w = opt_.focal / 1.5;
   for (int id : held_in_prior)
-    m->addFactor(std::make_unique<ReprojectionFactor>(f0->obs.at(id), f0->prop, w), loss_.get(),
+    m->addFactor(std::make_unique<ReprojectionFactor>(f0->obs.at(id), f0->propagation, w), loss_.get(),
                  {f0->x, extrinsic_, landmarks_.at(id).p_w_f}, {f0->x});
 }
 
@@ -167,17 +167,17 @@ void Estimator::dropFrame(size_t index) {
   // Its IMU joins the next frame's preintegration.
   if (index + 1 < window_.size()) {
     Frame* next = window_[index + 1].get();
-    if (f->pre_in && next->pre_in && index > 0) {
-      std::vector<ImuSample> merged = f->imu_in;
-      merged.insert(merged.end(), next->imu_in.begin() + 1, next->imu_in.end());
+    if (f->pre_from_previous && next->pre_from_previous && index > 0) {
+      std::vector<ImuSample> merged = f->imu_from_previous;
+      merged.insert(merged.end(), next->imu_from_previous.begin() + 1, next->imu_from_previous.end());
       const NavState prev = stateOf(*window_[index - 1]);
       auto pre = std::make_shared<Preintegration>(merged.front(), prev.ba, prev.bg, opt_.noise);
       for (size_t i = 1; i < merged.size(); ++i) pre->push(merged[i]);
-      next->pre_in = pre;
-      next->imu_in = std::move(merged);
+      next->pre_from_previous = pre;
+      next->imu_from_previous = std::move(merged);
     } else {
-      next->pre_in.reset();
-      next->imu_in.clear();
+      next->pre_from_previous.reset();
+      next->imu_from_previous.clear();
     }
   }
   window_.erase(window_.begin() + index);

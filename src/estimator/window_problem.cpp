@@ -121,18 +121,18 @@ bool Estimator::buildCache(Frame* f) {
   const double half_span = imuHalfSpanAroundFrame(f->td());
   if (imu_.empty() || imu_.front().t > f->stamp - half_span || imu_.back().t < f->stamp + half_span) return false;
   const NavState x = stateOf(*f);
-  f->prop->cache = std::make_shared<PropagationCache>(f->stamp, imu_.around(f->stamp, half_span), x.ba, x.bg);
+  f->propagation->cache = std::make_shared<PropagationCache>(f->stamp, imu_.around(f->stamp, half_span), x.ba, x.bg);
   return true;
 }
 
 void Estimator::updatePropagation() {
-  for (auto& f : window_) f->prop->update(f->sx, f->sb, g_w_);
+  for (auto& f : window_) f->propagation->update(f->solve_x, f->solve_b, g_w_);
 }
 
 void Estimator::rebuildOutgrownCaches() {
   for (auto& w : window_) {
     const double margin = 0.02;
-    const PropagationCache& c = *w->prop->cache;
+    const PropagationCache& c = *w->propagation->cache;
     if (w->stamp + w->td() < c.firstTime() + margin || w->stamp + w->td() > c.lastTime() - margin) buildCache(w.get());
   }
   updatePropagation();
@@ -229,15 +229,15 @@ void Estimator::layOutSolveStates(SolveLayout* layout) {
   for (size_t i = 0; i < blocks.size(); ++i)
     std::copy(blocks[i], blocks[i] + layout->sizes[i], layout->buffer.data() + layout->offset.at(blocks[i]));
   for (auto& f : window_) {
-    f->sx = layout->at(f->x);
-    f->sb = layout->at(f->b);
+    f->solve_x = layout->at(f->x);
+    f->solve_b = layout->at(f->b);
   }
 }
 
 void Estimator::addParameterBlocks(ceres::Problem* problem, SolveLayout* layout) {
   for (auto& f : window_) {
-    problem->AddParameterBlock(f->sx, kFrameSize, opt_.estimate_td ? frame_manifold_.get() : frame_manifold_fixed_td_.get());
-    problem->AddParameterBlock(f->sb, kBiasSize);
+    problem->AddParameterBlock(f->solve_x, kFrameSize, opt_.estimate_td ? frame_manifold_.get() : frame_manifold_fixed_td_.get());
+    problem->AddParameterBlock(f->solve_b, kBiasSize);
   }
   double* ext = layout->at(extrinsic_);
   problem->AddParameterBlock(ext, 7, pose_manifold_.get());
@@ -253,16 +253,16 @@ void Estimator::addPriorAndMotionResiduals(ceres::Problem* problem, SolveLayout*
   for (size_t k = 1; k < window_.size(); ++k) {
     Frame* a = window_[k - 1].get();
     Frame* b = window_[k].get();
-    if (b->pre_in && b->pre_in->dt() < 10.0) {
+    if (b->pre_from_previous && b->pre_from_previous->dt() < 10.0) {
       const NavState xa = stateOf(*a);
-      if (b->pre_in->needsRepropagation(xa.ba, xa.bg)) b->pre_in->repropagate(xa.ba, xa.bg);
-      problem->AddResidualBlock(new ImuFactor(b->pre_in, g_w_), nullptr, a->sx, a->sb, b->sx, b->sb);
+      if (b->pre_from_previous->needsRepropagation(xa.ba, xa.bg)) b->pre_from_previous->repropagate(xa.ba, xa.bg);
+      problem->AddResidualBlock(new ImuFactor(b->pre_from_previous, g_w_), nullptr, a->solve_x, a->solve_b, b->solve_x, b->solve_b);
     }
     if (opt_.estimate_td)
-      problem->AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->sx, b->sx);
+      problem->AddResidualBlock(new TimeOffsetFactor(b->stamp - a->stamp, sigmaO()), nullptr, a->solve_x, b->solve_x);
   }
   for (auto& f : window_)
-    if (f->still) problem->AddResidualBlock(new ZeroVelocityPrior(opt_.zero_velocity_sigma), nullptr, f->sx);
+    if (f->still) problem->AddResidualBlock(new ZeroVelocityPrior(opt_.zero_velocity_sigma), nullptr, f->solve_x);
 }
 
 void Estimator::addReprojectionResiduals(ceres::Problem* problem, double* ext, const std::map<int, double*>& landmark_at) {
@@ -271,7 +271,7 @@ void Estimator::addReprojectionResiduals(ceres::Problem* problem, double* ext, c
     for (const auto& [id, xy] : f->obs) {
       auto it = landmark_at.find(id);
       if (it != landmark_at.end())
-        problem->AddResidualBlock(new ReprojectionFactor(xy, f->prop, w), loss_.get(), f->sx, ext, it->second);
+        problem->AddResidualBlock(new ReprojectionFactor(xy, f->propagation, w), loss_.get(), f->solve_x, ext, it->second);
     }
 }
 
@@ -290,8 +290,8 @@ void Estimator::copyBack(const SolveLayout& layout) {
     std::copy(src, src + layout.sizes[i], layout.blocks[i]);
   }
   for (auto& f : window_) {
-    f->sx = f->x;
-    f->sb = f->b;
+    f->solve_x = f->x;
+    f->solve_b = f->b;
   }
   updatePropagation();
 }
