@@ -94,6 +94,20 @@ std::vector<double> biasBlock(const Vector3d& ba, const Vector3d& bg) {
   return {ba.x(), ba.y(), ba.z(), bg.x(), bg.y(), bg.z()};
 }
 
+// Standard normal draws from a fixed seed.
+struct NormalDraws {
+  explicit NormalDraws(unsigned seed) : rng(seed) {}
+  double operator()() { return n01(rng); }
+  MatrixXd matrix(int r, int c) {
+    MatrixXd m(r, c);
+    for (int i = 0; i < r; ++i)
+      for (int j = 0; j < c; ++j) m(i, j) = n01(rng);
+    return m;
+  }
+  std::mt19937 rng;
+  std::normal_distribution<double> n01;
+};
+
 }  // namespace
 
 TEST(ImuFactor, JacobiansMatchCentralDifferences) {
@@ -323,14 +337,8 @@ class LinearFactor : public ceres::CostFunction {
 // with the frame), kept frames. The prior must hold exactly the information
 // of the full problem on the kept blocks.
 TEST(Marginalization, LandmarksEliminatedOneByOneMatchTheFullProblem) {
-  std::mt19937 rng(3);
-  std::normal_distribution<double> n01;
-  auto random = [&](int r, int c) {
-    MatrixXd m(r, c);
-    for (int i = 0; i < r; ++i)
-      for (int j = 0; j < c; ++j) m(i, j) = n01(rng);
-    return m;
-  };
+  NormalDraws draw(3);
+  auto random = [&](int r, int c) { return draw.matrix(r, c); };
   std::vector<VectorXd> values;
   values.push_back(random(2, 1));  // 0: the leaving frame
   for (int k = 0; k < 3; ++k) values.push_back(random(2, 1));  // 1-3: kept frames
@@ -393,14 +401,8 @@ TEST(Marginalization, LandmarksEliminatedOneByOneMatchTheFullProblem) {
 // allocated anew in every run, and a result that followed the addresses
 // would differ from run to run.
 TEST(Marginalization, ResultDoesNotDependOnBlockAddresses) {
-  std::mt19937 rng(5);
-  std::normal_distribution<double> n01;
-  auto random = [&](int r, int c) {
-    MatrixXd m(r, c);
-    for (int i = 0; i < r; ++i)
-      for (int j = 0; j < c; ++j) m(i, j) = n01(rng);
-    return m;
-  };
+  NormalDraws draw(5);
+  auto random = [&](int r, int c) { return draw.matrix(r, c); };
   // Blocks 0-3: frames (2-dim; 0 leaves), 4-11: landmarks (3-dim) of tracks
   // that end, each seen by the leaving frame and two kept ones, so each is
   // eliminated on its own and several update the same frame blocks.
@@ -421,8 +423,8 @@ TEST(Marginalization, ResultDoesNotDependOnBlockAddresses) {
   for (int l = 0; l < landmarks; ++l)
     for (int f : {0, 1 + l % 3, 1 + (l + 1) % 3}) add({f, frames + l});
   std::vector<double> frame_values(2 * frames), landmark_values(3 * landmarks);
-  for (double& v : frame_values) v = n01(rng);
-  for (double& v : landmark_values) v = n01(rng);
+  for (double& v : frame_values) v = draw();
+  for (double& v : landmark_values) v = draw();
 
   // reversed: landmark l's array at slot landmarks - 1 - l, so the blocks'
   // address order is the other way round.
