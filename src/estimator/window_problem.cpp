@@ -43,10 +43,7 @@ ceres::Solver::Options solverOptions(const EstimatorOptions& opt) {
   so.function_tolerance = opt.function_tolerance;
   // Levenberg-Marquardt starts with little damping: the prior holds the
   // gauge, and damping only slows the window along its weakly curved
-  // directions (a radius of 1e6 grows 3x per step and left 10 % of the
-  // april_c+60 solves at the iteration limit, still descending; Ceres'
-  // default 1e4 is worse). At 1e14 (no damping at all) the simulated +60 ms
-  // flight lost track once.
+  // directions (BENCHMARKS.md, "Solver damping").
   so.initial_trust_region_radius = opt.initial_trust_region_radius;
   so.max_solver_time_in_seconds = opt.max_solver_time;
   so.num_threads = opt.num_threads;
