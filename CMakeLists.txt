@@ -36,6 +36,7 @@ catkin_package(
 # --- ROS-free core: IMU, config, io (estimator, initialiser and tracker join it)
 add_library(td_vio_core
   src/imu/midpoint_integration.cpp
+  src/imu/state_prediction.cpp
   src/imu/preintegration.cpp
   src/imu/imu_buffer.cpp
   src/imu/propagation_cache.cpp
@@ -101,6 +102,7 @@ if(CATKIN_ENABLE_TESTING)
       TD_VIO_TEST_DATA="${TD_VIO_TEST_DATA}" TD_VIO_SOURCE_DIR="${TD_VIO_SOURCE_DIR}")
   endmacro()
   td_vio_gtest(test_midpoint_integration test/imu/test_midpoint_integration.cpp)
+  td_vio_gtest(test_state_prediction test/imu/test_state_prediction.cpp)
   td_vio_gtest(test_preintegration test/imu/test_preintegration.cpp)
   td_vio_gtest(test_imu_buffer test/imu/test_imu_buffer.cpp)
   td_vio_gtest(test_propagation_cache test/imu/test_propagation_cache.cpp)

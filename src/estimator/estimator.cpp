@@ -10,6 +10,7 @@
 #include "td_vio/estimator/parameter_blocks.h"
 #include "td_vio/estimator/prior_factors.h"
 #include "td_vio/frontend/feature_motion.h"
+#include "td_vio/imu/state_prediction.h"
 
 #include <ceres/ceres.h>
 
@@ -188,7 +189,7 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   std::vector<ImuSample> readings = imu_.between(last->stamp, t.stamp);
   auto pre = std::make_shared<Preintegration>(readings.front(), xl.ba, xl.bg, opt_.noise);
   for (size_t i = 1; i < readings.size(); ++i) pre->push(readings[i]);
-  const NavState x = predict(xl, *pre);
+  const NavState x = predictState(xl, pre->delta(), g_w_);
   auto f = makeFrame(t, x, td);
   f->pre_from_previous = pre;
   f->imu_from_previous = std::move(readings);
@@ -222,16 +223,6 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   // IMU older than the window (with room for negative offsets) is not needed again.
   imu_.dropBefore(window_.front()->stamp - 0.4);
   return true;
-}
-
-NavState Estimator::predict(const NavState& xl, const Preintegration& pre) const {
-  NavState x = xl;
-  const double dt = pre.dt();
-  const Matrix3d R = xl.q_w_b.toRotationMatrix();
-  x.p_w_b = xl.p_w_b + xl.v_w_b * dt - 0.5 * g_w_ * dt * dt + R * pre.delta().alpha;
-  x.v_w_b = xl.v_w_b - g_w_ * dt + R * pre.delta().beta;
-  x.q_w_b = (xl.q_w_b * pre.delta().gamma).normalized();
-  return x;
 }
 
 bool Estimator::isKeyframe(const Frame& f) const {

@@ -25,6 +25,7 @@
 #include "td_vio/InitialStateMsg.h"
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/estimator/estimator.h"
+#include "td_vio/imu/state_prediction.h"
 #include "td_vio/io/trajectory_writer.h"
 #include "td_vio/pipeline/imu_stream_monitor.h"
 #include "td_vio/ros/estimator_messages.h"
@@ -274,13 +275,9 @@ class EstimatorNodelet : public nodelet::Nodelet {
   void propagate(const ImuSample& s) {
     if (!propagating_ || s.t <= delta_.end.t) return;
     midpointStep(s, last_.state.ba, last_.state.bg, &delta_);
-    const double dt = delta_.dt;
-    const Eigen::Vector3d g_w(0.0, 0.0, options_.g_norm);
-    const Eigen::Matrix3d R = last_.state.q_w_b.toRotationMatrix();
-    const Eigen::Vector3d p = last_.state.p_w_b + last_.state.v_w_b * dt - 0.5 * g_w * dt * dt + R * delta_.alpha;
-    const Eigen::Vector3d v = last_.state.v_w_b - g_w * dt + R * delta_.beta;
-    const Eigen::Quaterniond q = last_.state.q_w_b * delta_.gamma;
-    imu_propagate_pub_.publish(nav_msgs::Odometry::ConstPtr(ros_adapter::toOdometry(s.t, p, q, v, "body")));
+    const NavState x = predictState(last_.state, delta_, Eigen::Vector3d(0.0, 0.0, options_.g_norm));
+    imu_propagate_pub_.publish(
+        nav_msgs::Odometry::ConstPtr(ros_adapter::toOdometry(s.t, x.p_w_b, x.q_w_b, x.v_w_b, "body")));
   }
 
   void publish(const EstimatorOutput& out) {

@@ -212,8 +212,6 @@ class Estimator {
   std::unique_ptr<Frame> makeFrame(const TrackedFrame& f, const NavState& x, double td);
   // The initial prior: gauge, the initialiser's td and the biases.
   void addInitialPrior(const InitialState& init);
-  // xl moved on through pre, the IMU from its frame to the next one.
-  NavState predict(const NavState& xl, const Preintegration& pre) const;
   // Against the newest keyframe of the window, which f is not yet part of.
   bool isKeyframe(const Frame& f) const;
   // solveOverOffsets() while the onset search runs, else solve().
