@@ -203,8 +203,9 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   f->keyframe = isKeyframe(*f);
   window_.push_back(std::move(f));
 
-  // Rebuild caches an offset has outgrown.
+  // Rebuild caches an offset has outgrown (and propagate every frame).
   rebuildOutgrownCaches();
+  if (!window_.back()->still) window_.back()->still = framePauses(*window_.back());
   triangulate();
   EstimatorOutput local;
   EstimatorOutput* o = out ? out : &local;
@@ -217,7 +218,6 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
     return true;
   }
   fillOutput(o);
-  if (!window_.back()->still) window_.back()->still = newestPauses();
   forgetUntrackedRejections(t);
   slideWindow(&o->marginalization_ms);
   // IMU older than the window (with room for negative offsets) is not needed again.

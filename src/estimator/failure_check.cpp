@@ -70,8 +70,7 @@ std::string Estimator::checkFailure(const NavState& before) const {
   return "";
 }
 
-bool Estimator::newestPauses() const {
-  const Frame& n = *window_.back();
+bool Estimator::framePauses(const Frame& n) const {
   const Frame* r = nullptr;
   for (auto it = window_.rbegin(); it != window_.rend(); ++it)
     if ((*it)->stamp <= n.stamp - opt_.still_baseline) {
@@ -94,21 +93,25 @@ bool Estimator::newestPauses() const {
   if (moved[moved.size() / 2] > opt_.max_pause_motion_px) return false;
   // The IMU must agree: the lever arm of a pan moves the camera too, and so
   // does the slow start of a walk; only the second makes the accelerometer,
-  // gravity and bias taken out, integrate to a velocity.
+  // gravity and bias taken out, integrate to a velocity. The bound scales
+  // with the accelerometer's noise, as the speed a still IMU integrates to
+  // does (about 0.007 m/s over 0.3 s at acc_n 0.1).
   const NavState x = stateOf(*r);
   Quaterniond q = x.q_w_b;
   Vector3d v = Vector3d::Zero();
   double worst = 0.0;
+  double noise_var = 0.0;  // of |v|: three axes of acc_n * dt per reading
   const std::vector<ImuSample> s = imu_.between(r->stamp, n.stamp);
   for (size_t i = 1; i < s.size(); ++i) {
     const double dt = s[i].t - s[i - 1].t;
+    noise_var += 3.0 * (opt_.noise.acc_n * dt) * (opt_.noise.acc_n * dt);
     const Quaterniond q1 = (q * math::expQuat(0.5 * (s[i - 1].gyr + s[i].gyr) * dt - x.bg * dt)).normalized();
     const Vector3d a = 0.5 * (q * (s[i - 1].acc - x.ba) + q1 * (s[i].acc - x.ba));
     v += (a - g_w_) * dt;
     q = q1;
     worst = std::max(worst, v.norm());
   }
-  return worst <= opt_.max_pause_velocity;
+  return worst <= opt_.pause_velocity_sigmas * std::sqrt(noise_var);
 }
 
 }  // namespace td_vio

@@ -80,11 +80,14 @@ struct EstimatorOptions {
   // still_baseline earlier taken out, moved at most max_pause_motion_px
   // (no translation to triangulate from, and the IMU alone would drift),
   // when the IMU over that span, rotated into the world with the window's
-  // biases and gravity taken out, integrates to at most max_pause_velocity.
+  // biases and gravity taken out, integrates to a speed within
+  // pause_velocity_sigmas of what the accelerometer's white noise (acc_n per
+  // reading, three axes) reaches over the span. The frame is checked when it
+  // joins the window, so its first solve holds it already.
   // Both need min_still_features common features.
   double max_still_motion_px = 1.0;
   double max_pause_motion_px = 1.0;
-  double max_pause_velocity = 0.01;   // [m/s]
+  double pause_velocity_sigmas = 3.0;
   double still_baseline = 0.3;        // [s]
   int min_still_features = 10;
   double zero_velocity_sigma = 0.01;  // [m/s]
@@ -252,8 +255,8 @@ class Estimator {
   void rejectOutliers();
 
   // Failure and pauses (failure_check.cpp).
-  // After a solve: whether the newest frame pauses (see max_pause_motion_px).
-  bool newestPauses() const;
+  // Whether a frame that joined the window pauses (see max_pause_motion_px).
+  bool framePauses(const Frame& frame) const;
   std::string checkFailure(const NavState& before) const;
 
   // Leaving the window (window_marginalization.cpp).
