@@ -156,8 +156,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     ss << "collecting frames (" << K << "/" << opt_.window_size << ")";
     return fail("window", ss.str());
   }
-  const double margin = (opt_.enable_td_search ? opt_.td_search.range + opt_.td_search.coarse_step
-                                               : std::abs(opt_.td_initial)) + 0.02;
+  const double margin = opt_.imuSpanForAttempt();
   if (imu_.empty() || imu_.front().t > window_.front().stamp - margin ||
       imu_.back().t < window_.back().stamp + margin)
     return fail("imu", "waiting for IMU to cover the window (+- the time-offset search range)");

@@ -140,13 +140,12 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
         init->addImu(s);
         *fed_imu = s.t;
       }
-    // A frame joins once the IMU reaches past it by the search range, which
-    // the initialiser widens for large offsets.
+    // The initialiser's own options: it widens the offset search for large offsets.
     const InitializerOptions& o = init->options();
-    const double margin = (o.enable_td_search ? o.td_search.range + o.td_search.coarse_step : std::abs(o.td_initial)) + 0.03;
+    const double imu_span_to_join = o.imuSpanToJoin();
     bool added = false;
     for (const TrackedFrame& f : frames)
-      if (f.stamp > *fed_frames && !imu.empty() && imu.back().t >= f.stamp + margin) {
+      if (f.stamp > *fed_frames && !imu.empty() && imu.back().t >= f.stamp + imu_span_to_join) {
         init->addFrame(f);
         *fed_frames = f.stamp;
         added = true;

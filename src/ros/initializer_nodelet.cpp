@@ -91,11 +91,9 @@ class InitializerNodelet : public nodelet::Nodelet {
       waiting_.pop_front();
     }
     // The initialiser's own options: it widens the offset search for large offsets.
-    const InitializerOptions& o = init_->options();
-    const double margin =
-        (o.enable_td_search ? o.td_search.range + o.td_search.coarse_step : std::abs(o.td_initial)) + 0.03;
+    const double imu_span_to_join = init_->options().imuSpanToJoin();
     while (!done_ && !waiting_.empty() && !init_->imu().empty() &&
-           init_->imu().back().t >= waiting_.front().stamp + margin) {
+           init_->imu().back().t >= waiting_.front().stamp + imu_span_to_join) {
       init_->addFrame(waiting_.front());
       waiting_.pop_front();
       attempt();  // a start from rest needs no full window

@@ -299,3 +299,22 @@ TEST(Initializer, RefusesAWindowAlignedAtAWrongOffset) {
   EXPECT_LT(r.diagnostics.refinement.rms_px, opt.max_window_rms_px);
   EXPECT_LT(r.t_init - rec.frames.front().stamp, 4.0);
 }
+
+// The IMU a frame needs before it joins covers what an attempt asks for, and
+// both follow the offset search (its range, widened at run time) or the fixed
+// offset when the search is off.
+TEST(Initializer, ImuSpanToJoinCoversTheAttemptsSpan) {
+  InitializerOptions o;
+  o.td_search.range = 0.2;
+  o.td_search.coarse_step = 0.01;
+  EXPECT_DOUBLE_EQ(o.tdSearchSpan(), 0.21);
+  EXPECT_DOUBLE_EQ(o.imuSpanForAttempt(), 0.21 + 0.02);
+  EXPECT_DOUBLE_EQ(o.imuSpanToJoin(), 0.21 + 0.03);
+  o.td_search.range = 0.4;
+  EXPECT_DOUBLE_EQ(o.imuSpanToJoin(), 0.41 + 0.03);
+  o.enable_td_search = false;
+  o.td_initial = -0.06;
+  EXPECT_DOUBLE_EQ(o.imuSpanForAttempt(), 0.06 + 0.02);
+  EXPECT_DOUBLE_EQ(o.imuSpanToJoin(), 0.06 + 0.03);
+  EXPECT_GT(o.imuSpanToJoin(), o.imuSpanForAttempt());
+}

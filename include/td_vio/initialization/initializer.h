@@ -21,6 +21,7 @@
 #include "td_vio/initialization/visual_inertial_alignment.h"
 #include "td_vio/initialization/visual_inertial_refinement.h"
 
+#include <cmath>
 #include <deque>
 #include <string>
 
@@ -110,6 +111,23 @@ struct InitializerOptions {
   // then calibrated, the translation starts at zero), IMU noise, g_norm, td
   // and the rolling shutter from a VINS-Mono YAML; the rest keeps its defaults.
   static InitializerOptions load(const std::string& yaml_path);
+
+  // How far past a frame the offset search reaches [s]: its range plus one
+  // coarse step, or the fixed offset when the search is off.
+  double tdSearchSpan() const {
+    return enable_td_search ? td_search.range + td_search.coarse_step : std::abs(td_initial);
+  }
+  // The IMU an attempt needs before the window's oldest frame and past its
+  // newest [s]: the search span plus 20 ms for the readings the states are
+  // moved over (t_k + td -> t_k, 10 ms beyond td) and interpolated from.
+  double imuSpanForAttempt() const { return tdSearchSpan() + kImuMarginForAttempt; }
+  // A frame joins the window once the IMU reaches this far past it [s]
+  // (every feeder: the pipeline, the nodelet): 10 ms more than an attempt
+  // needs, so that the attempt on the window a frame completes finds its IMU
+  // with two readings (200 Hz) to spare instead of none.
+  double imuSpanToJoin() const { return tdSearchSpan() + kImuMarginToJoin; }
+  static constexpr double kImuMarginForAttempt = 0.02;  // [s]
+  static constexpr double kImuMarginToJoin = 0.03;      // [s]
   // Wall-clock bounds for a live system (the nodelet, td_vio_run --realtime):
   // SfM bundle adjustment 30 ms per pass, refinement 50 ms. Offline runs and
   // tests keep iteration limits only, so that their results do not depend
