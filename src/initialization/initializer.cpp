@@ -67,7 +67,7 @@ void Initializer::reset() {
   rotation_pairs_.clear();  // their IMU is gone
 }
 
-bool Initializer::addImu(const ImuSample& s) { return accepted(imu_.push(s)); }
+ImuPushResult Initializer::addImu(const ImuSample& s) { return imu_.push(s); }
 
 void Initializer::addFrame(const TrackedFrame& frame) {
   if (frame.restart || (!window_.empty() && frame.stamp <= window_.back().stamp)) window_.clear();

@@ -130,8 +130,10 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
   auto fed_imu = std::make_shared<double>(-1e300);
   return [init, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
                                      InitialState* out, std::string* why) {
-    // Time went back (a restarted stream): start from nothing.
-    if ((!imu.empty() && imu.back().t < *fed_imu) || (!frames.empty() && frames.back().stamp < *fed_frames)) {
+    // A new stream: the IMU jumped back (by the monitor's rule, on which the
+    // pipeline restarted its buffer) or the frames went back. Start from nothing.
+    if ((!imu.empty() && ImuStreamMonitor::isJumpBack(imu.back().t, *fed_imu)) ||
+        (!frames.empty() && frames.back().stamp < *fed_frames)) {
       init->reset();
       *fed_frames = *fed_imu = -1e300;
     }

@@ -24,6 +24,7 @@
 #include <sensor_msgs/Imu.h>
 #include <std_msgs/Bool.h>
 
+#include <cmath>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -61,12 +62,18 @@ class InitializerNodelet : public nodelet::Nodelet {
     std::lock_guard<std::mutex> lock(mutex_);
     if (done_) return;
     const ImuSample s = ros_adapter::fromRos(*msg);
-    if (!init_->imu().empty() && s.t < init_->imu().back().t - ImuStreamMonitor::kJumpBack) {
-      NODELET_WARN("IMU time jumped back by %.3f s: initialising from the new stream", init_->imu().back().t - s.t);
+    const double newest = init_->imu().empty() ? NAN : init_->imu().back().t;
+    ImuPushResult r = init_->addImu(s);
+    std::string message;
+    // Gaps are the estimator nodelet's to report (it sees the same stream);
+    // here only a jump back matters: it starts a new stream.
+    if (imu_monitor_.onImu(s, r, newest, false, &message)) {
+      NODELET_WARN("%s: initialising from the new stream", message.c_str());
       init_->reset();
       waiting_.clear();
+      r = init_->addImu(s);
     }
-    if (!init_->addImu(s))
+    if (!accepted(r))
       NODELET_WARN_THROTTLE(2.0, "IMU reading at %.3f rejected (out of order, duplicate or not finite)",
                             msg->header.stamp.toSec());
     feedFrames();
@@ -143,6 +150,7 @@ class InitializerNodelet : public nodelet::Nodelet {
   bool done_ = false;
   int frames_without_imu_ = 0;
   std::deque<TrackedFrame> waiting_;  // frames the IMU does not yet reach past
+  ImuStreamMonitor imu_monitor_;
   ros::Publisher state_pub_;
   ros::Subscriber imu_sub_, reset_sub_;
   ros_adapter::FeatureInput features_;

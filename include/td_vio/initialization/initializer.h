@@ -161,8 +161,8 @@ class Initializer {
   // A published frame of the tracker. A restart or a stamp not after the
   // newest one empties the window.
   void addFrame(const TrackedFrame& frame);
-  // False when the buffer rejects the reading (order, duplicate, non-finite).
-  bool addImu(const ImuSample& s);
+  // What the buffer did with the reading (rejected: order, duplicate, non-finite).
+  ImuPushResult addImu(const ImuSample& s);
 
   bool windowFull() const { return static_cast<int>(window_.size()) >= opt_.window_size; }
   size_t windowSize() const { return window_.size(); }

@@ -17,6 +17,9 @@ class ImuStreamMonitor {
   // Readings this much older than the newest one are a new stream, not a
   // reordering (VINS-Mono's threshold for its image restart).
   static constexpr double kJumpBack = 1.0;  // [s]
+  // A reading at t that arrives after one at newest_before: the start of a
+  // new stream (not a reordering)? Also for feeders without a push result.
+  static bool isJumpBack(double t, double newest_before) { return t < newest_before - kJumpBack; }
 
   // Call with the result of pushing s and the newest stamp before the push
   // (NaN when there was none). True: the stream jumped back; the owner
@@ -24,7 +27,7 @@ class ImuStreamMonitor {
   // happened whenever it is worth a log line.
   bool onImu(const ImuSample& s, ImuPushResult r, double newest_before, bool initialized, std::string* message) {
     message->clear();
-    if (r == ImuPushResult::kRejectedOutOfOrder && s.t < newest_before - kJumpBack) {
+    if (r == ImuPushResult::kRejectedOutOfOrder && isJumpBack(s.t, newest_before)) {
       *message = format("IMU time jumped back by %.3f s (%.3f -> %.3f): a new stream", newest_before - s.t,
                         newest_before, s.t);
       gap_pending_ = false;
