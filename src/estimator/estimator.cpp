@@ -172,17 +172,28 @@ void Estimator::addInitialPrior(const InitialState& init) {
   replacePrior(m);
 }
 
-bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
-  if (!initialized_) return false;
+const char* toString(FrameOutcome outcome) {
+  switch (outcome) {
+    case FrameOutcome::kNotInitialized: return "not initialised";
+    case FrameOutcome::kWaitingForImu: return "waiting for IMU";
+    case FrameOutcome::kNotNewer: return "not newer than the window";
+    case FrameOutcome::kEstimated: return "estimated";
+    case FrameOutcome::kFailedAndReset: return "failed, estimator reset";
+  }
+  return "unknown";
+}
+
+FrameOutcome Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
+  if (!initialized_) return FrameOutcome::kNotInitialized;
   retired_.clear();
   Frame* last = window_.back().get();
-  if (!(t.stamp > last->stamp)) return true;  // old or repeated frame: nothing to do
+  if (!(t.stamp > last->stamp)) return FrameOutcome::kNotNewer;
   const double td = last->td();
   // Before the first motion of a start from rest, room for the offsets the
   // onset search may try.
   const double half_span =
       imuHalfSpanAroundFrame(onset_searches_left_ > 0 ? std::abs(td) + opt_.onset_td_search_range : td);
-  if (imu_.empty() || imu_.back().t < t.stamp + half_span) return false;
+  if (imu_.empty() || imu_.back().t < t.stamp + half_span) return FrameOutcome::kWaitingForImu;
 
   // Predict the new state from the last one through the IMU.
   const NavState xl = stateOf(*last);
@@ -193,7 +204,7 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   auto f = makeFrame(t, x, td);
   f->pre_from_previous = pre;
   f->imu_from_previous = std::move(readings);
-  if (!buildCache(f.get())) return false;
+  if (!buildCache(f.get())) return FrameOutcome::kWaitingForImu;  // nor reaches back far enough around it
   if (holding_still_) {
     int common = 0;
     const double moved = medianFeatureMotionPx(window_.front()->obs, f->obs, opt_.focal, &common);
@@ -214,7 +225,7 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   if (!why.empty()) {
     fillOutput(o);
     reset(why);
-    return true;
+    return FrameOutcome::kFailedAndReset;
   }
   fillOutput(o);
   if (!window_.back()->still) window_.back()->still = newestPauses();
@@ -222,7 +233,7 @@ bool Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out) {
   slideWindow(&o->marginalization_ms);
   // IMU older than the window (with room for negative offsets) is not needed again.
   imu_.dropBefore(window_.front()->stamp - 0.4);
-  return true;
+  return FrameOutcome::kEstimated;
 }
 
 bool Estimator::isKeyframe(const Frame& f) const {

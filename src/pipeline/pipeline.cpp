@@ -258,14 +258,19 @@ std::vector<EstimatorOutput> Pipeline::poll() {
       continue;
     }
     EstimatorOutput out;
-    if (!estimator_->processFrame(f, &out)) break;  // waiting for IMU
+    const FrameOutcome outcome = estimator_->processFrame(f, &out);
+    if (outcome == FrameOutcome::kWaitingForImu || outcome == FrameOutcome::kNotInitialized) break;
     const double stamp = f.stamp;
     queue_.pop_front();
     std::string message;
     if (imu_monitor_.onFrame(stamp, estimator_->initialized(), estimator_->failureReason(), &message)) note(message);
-    if (!estimator_->initialized()) {
+    if (outcome == FrameOutcome::kFailedAndReset) {
       ++stats_.resets;
       stats_.reset_reasons.push_back(estimator_->failureReason());
+      continue;
+    }
+    if (outcome == FrameOutcome::kNotNewer) {
+      ++stats_.frames_not_newer;
       continue;
     }
     ++stats_.frames_estimated;

@@ -239,17 +239,18 @@ class EstimatorNodelet : public nodelet::Nodelet {
   void processQueue() {
     while (!queue_.empty() && estimator_->initialized()) {
       EstimatorOutput out;
-      if (!estimator_->processFrame(queue_.front(), &out)) return;  // waiting for IMU
+      const FrameOutcome outcome = estimator_->processFrame(queue_.front(), &out);
+      if (outcome == FrameOutcome::kWaitingForImu || outcome == FrameOutcome::kNotInitialized) return;
       const double stamp = queue_.front().stamp;
       queue_.pop_front();
       std::string message;
       if (imu_monitor_.onFrame(stamp, estimator_->initialized(), estimator_->failureReason(), &message))
         NODELET_WARN("%s", message.c_str());
-      if (!estimator_->initialized()) {
+      if (outcome == FrameOutcome::kFailedAndReset) {
         restart("estimator failure: " + estimator_->failureReason());
         return;
       }
-      if (out.stamp == stamp) publish(out);  // else: not newer than the window, nothing estimated
+      if (outcome == FrameOutcome::kEstimated) publish(out);  // kNotNewer: nothing estimated
     }
   }
 

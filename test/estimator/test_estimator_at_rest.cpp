@@ -88,7 +88,9 @@ RunResult run(const StillRecording& rec, const EstimatorOptions& opt, double bg_
   RunResult r;
   for (size_t k = 3; k < rec.frames.size(); ++k) {
     EstimatorOutput o;
-    if (!e.processFrame(rec.frames[k], &o)) break;
+    const FrameOutcome outcome = e.processFrame(rec.frames[k], &o);
+    if (outcome == FrameOutcome::kWaitingForImu || outcome == FrameOutcome::kNotInitialized) break;
+    EXPECT_EQ(outcome, FrameOutcome::kEstimated) << toString(outcome) << ": " << e.failureReason();
     EXPECT_TRUE(e.initialized()) << e.failureReason();
     r.newest.push_back(o);
     r.at_rest[o.stamp] = e.window().back().at_rest;

@@ -289,6 +289,48 @@ TEST(InputFaults, StreamsJumpingBackRestart) {
   EXPECT_LT(ate(r.last_segment), kMaxAte);
 }
 
+// An external front end that sends some feature messages twice (a PointCloud
+// bag, td_vio_run --features): the repeat is not newer than the estimator's
+// window, so it is dropped and counted, not output as an estimate.
+TEST(InputFaults, RepeatedFeatureFramesAreDroppedNotEstimated) {
+  const std::string yaml = kFlight + "/vins_config.yaml";
+  Pipeline p(yaml);
+  EstimatorOptions o = p.estimator().options();
+  o.max_solver_time = 1e6;  // as run(): deterministic
+  o.num_threads = 1;
+  p.setEstimatorOptions(o);
+  InitializerOptions io = InitializerOptions::load(yaml);
+  io.sfm.max_ba_seconds = 1e6;
+  p.setInitializer(visualInertialInitializer(io));
+  // Tracked here, as td_vio_run's reader thread does, so that a frame can be sent again.
+  FeatureTracker tracker(TrackerOptions::load(yaml), loadCamera(yaml));
+  std::vector<EstimatorOutput> outs;
+  int published = 0, repeated = 0;
+  for (const Event& e : cleanEvents()) {
+    if (e.is_imu) {
+      p.addImu(e.imu);
+      continue;
+    }
+    const TrackedFrame f = tracker.track(flight().images[e.image], e.stamp);
+    p.addTrackedFrame(f);
+    if (f.publish && p.estimator().initialized() && ++published % 10 == 0) {
+      p.addFeatures(f);
+      ++repeated;
+    }
+    for (const EstimatorOutput& out : p.poll()) outs.push_back(out);
+  }
+  for (const EstimatorOutput& out : p.poll()) outs.push_back(out);
+  std::printf("repeated feature frames: %d repeated, %d dropped, %zu outputs\n", repeated,
+              p.stats().frames_not_newer, outs.size());
+  EXPECT_GT(repeated, 10);
+  EXPECT_EQ(p.stats().frames_not_newer, repeated);
+  EXPECT_EQ(p.stats().resets, 0);
+  EXPECT_EQ(p.stats().frames_estimated, static_cast<int>(outs.size()));
+  EXPECT_EQ(outs.size(), clean().outputs.size());
+  for (size_t i = 1; i < outs.size(); ++i) EXPECT_GT(outs[i].stamp, outs[i - 1].stamp) << i;
+  EXPECT_LT(ate(outs), kMaxAte);
+}
+
 TEST(InputFaults, ImagesBeforeAnyImu) {
   const Result r = run(without(cleanEvents(), [](const Event& e) { return e.is_imu && rel(e) < 3.0; }));
   print("images before IMU", r);

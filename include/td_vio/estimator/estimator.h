@@ -151,6 +151,19 @@ struct WindowFrameState {
   std::map<int, Eigen::Vector2d> observations;  // feature id -> normalised image point
 };
 
+// What Estimator::processFrame did with a frame.
+enum class FrameOutcome {
+  kNotInitialized,  // no window yet (initialize() first): the frame is not used
+  kWaitingForImu,   // the IMU does not cover the frame yet: pass it again once more IMU is in
+  kNotNewer,        // not after the window's newest frame (old or repeated): dropped, *out untouched
+  kEstimated,       // in the window; *out holds its estimate
+  // The estimate failed a check (a jump, biases, the offset): the estimator
+  // reset itself (failureReason(), initialized() false); *out holds the
+  // rejected estimate, not to be used.
+  kFailedAndReset,
+};
+const char* toString(FrameOutcome outcome);
+
 class Estimator {
  public:
   explicit Estimator(const EstimatorOptions& options);
@@ -163,9 +176,9 @@ class Estimator {
   // the state's stamps (others are ignored).
   void initialize(const InitialState& init, const std::vector<TrackedFrame>& frames);
 
-  // Processes one frame after initialisation (its stamp after the last one).
-  // Returns false when IMU does not yet cover the frame (call again later).
-  bool processFrame(const TrackedFrame& frame, EstimatorOutput* out);
+  // Processes one frame after initialisation (its stamp after the last one);
+  // the outcome says whether *out holds an estimate to use.
+  FrameOutcome processFrame(const TrackedFrame& frame, EstimatorOutput* out);
 
   bool initialized() const { return initialized_; }
   // Set when a failure made the estimator reset itself; cleared by initialize().

@@ -66,6 +66,7 @@ struct PipelineStats {
   int resets = 0;  // times the estimate started over (failure or stream jump)
   std::vector<std::string> reset_reasons;
   int frames_without_imu = 0;  // dropped: older than the first IMU reading
+  int frames_not_newer = 0;    // dropped by the estimator: not after its newest frame (a repeated stamp)
   // What happened to the input that a user should hear about (gaps and
   // their outcome, time jumps, dropped frames), in order.
   std::vector<std::string> messages;
