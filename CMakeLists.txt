@@ -150,3 +150,11 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/initialization.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/estimator.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/ros_product.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/robustness.cmake)
+
+# td_vio_run's ROS-free parts, in the pipeline library: its command line and
+# the ground truth's rotation to gravity.
+target_sources(td_vio_pipeline PRIVATE src/pipeline/run_options.cpp src/pipeline/ground_truth_gravity.cpp)
+if(CATKIN_ENABLE_TESTING)
+  td_vio_gtest(test_run_options test/pipeline/test_run_options.cpp)
+  target_link_libraries(test_run_options td_vio_pipeline)
+endif()

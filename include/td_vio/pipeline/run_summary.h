@@ -40,7 +40,11 @@ class RunSummary {
   // Extra numbers for summary.json (speed, final td, ATE), written as given.
   void set(const std::string& key, double value);
   void set(const std::string& key, const std::string& value);
-  // summary.json: every field above plus those set; NaN as null.
+  // summary.json: every field above plus those set; NaN as null. Keys say
+  // their unit (_s seconds, _ms milliseconds, _m metres); without one they
+  // are counts (images_in, estimated, resets, ate_poses) or ratios
+  // (coverage: estimated span / image span; realtime_factor: data time /
+  // wall time). Scripts read these keys: add new ones, do not rename.
   std::string json() const;
 
  private:
