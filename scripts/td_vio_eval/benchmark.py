@@ -18,7 +18,7 @@ import zlib
 import numpy as np
 
 from . import evaluate as tev
-from . import io as tio
+from . import trajectory_io as tio
 from . import metrics as tm
 
 REPO = os.path.realpath(os.path.join(os.path.dirname(__file__), "..", ".."))

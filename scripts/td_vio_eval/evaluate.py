@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from . import io as tio
+from . import trajectory_io as tio
 from . import metrics as tm
 
 DEFAULT_SEGMENTS = (1.0, 2.0, 5.0, 10.0)

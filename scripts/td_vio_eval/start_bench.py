@@ -18,7 +18,7 @@ import sys
 import numpy as np
 import yaml
 
-from td_vio_eval import io as tio
+from td_vio_eval import trajectory_io as tio
 
 HERE = os.path.dirname(os.path.realpath(__file__))
 REPO = os.path.realpath(os.path.join(HERE, "..", ".."))

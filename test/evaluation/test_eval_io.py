@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from eval_helpers import REPO, V1_01_GT
-from td_vio_eval import io as tio
+from td_vio_eval import trajectory_io as tio
 
 EVALUATE = REPO / "scripts" / "evaluate"
 

@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from eval_helpers import V1_01_GT, write_tum, write_vins_csv
 from td_vio_eval import evaluate as tev
-from td_vio_eval import io as tio
+from td_vio_eval import trajectory_io as tio
 from td_vio_eval import metrics as tm
 
 SIGMA = 0.01  # position noise per axis [m]

@@ -13,7 +13,7 @@ import pytest
 from eval_helpers import REPO, SHARED, SIM_CASE
 from td_vio_eval import benchmark as tbm
 from td_vio_eval import evaluate as tev
-from td_vio_eval import io as tio
+from td_vio_eval import trajectory_io as tio
 
 
 def test_vins_csv_of_td_vio_run(sim_run):

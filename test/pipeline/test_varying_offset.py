@@ -14,7 +14,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "scripts"))
 
-from td_vio_eval import io as tio  # noqa: E402
+from td_vio_eval import trajectory_io as tio  # noqa: E402
 from td_vio_eval import metrics as tm  # noqa: E402
 
 RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
