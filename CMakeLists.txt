@@ -17,6 +17,9 @@ find_package(catkin REQUIRED COMPONENTS ${TD_VIO_CATKIN_DEPS} message_generation
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
+# td_vio_eval and td_vio_sim (setup.py) on the devel and install space's PYTHONPATH;
+# catkin wants this before generate_messages() and the dynamic_reconfigure options.
+catkin_python_setup()
 
 add_message_files(DIRECTORY msg)
 generate_messages(DEPENDENCIES std_msgs)

@@ -56,6 +56,15 @@ if ! cmp -s "$REQ" "$VENV/.td_vio_requirements" 2>/dev/null; then
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$REQ"
   cp "$REQ" "$VENV/.td_vio_requirements"
 fi
+# td_vio's own packages (setup.py: td_vio_eval, td_vio_sim) into the venv, editable so that
+# they stay this checkout's files; offline: no dependencies, no build isolation.
+if ! (cd / && env -u PYTHONPATH "$VENV/bin/python" -c 'import os, sys, td_vio_eval
+sys.exit(os.path.dirname(os.path.realpath(td_vio_eval.__file__)) != os.path.realpath(sys.argv[1]))' \
+      "$REPO/scripts/td_vio_eval") 2>/dev/null; then
+  echo "td_vio setup: installing td_vio_eval and td_vio_sim into $VENV (pip install -e)"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-index --no-deps --no-build-isolation \
+    --use-pep517 -e "$REPO"
+fi
 
 # Catkin workspace: .ws/src/td_vio -> this repository.
 WS="$REPO/.ws"

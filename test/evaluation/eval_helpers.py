@@ -1,13 +1,11 @@
 """Paths and writers shared by td_vio's evaluation tests (a module of its own: the name
 `conftest` is shared by every test folder)."""
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "scripts"))
 
 RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
 SHARED = Path(os.environ.get("TD_VIO_SHARED_DATA", REPO / ".." / "shared" / "data")).resolve()

@@ -11,17 +11,15 @@ by each constant's comment."""
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "scripts"))
+from td_vio_eval import trajectory_io as tio
 
-from td_vio_eval import trajectory_io as tio  # noqa: E402
+REPO = Path(__file__).resolve().parents[2]
 RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
 SIMULATE = REPO / "scripts" / "td_vio_simulate"
 

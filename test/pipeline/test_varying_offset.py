@@ -6,17 +6,14 @@ runs (seed 0) with 25 % margin; the single-td run must stay clearly worse."""
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from td_vio_eval import metrics as tm
+from td_vio_eval import trajectory_io as tio
+
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "scripts"))
-
-from td_vio_eval import trajectory_io as tio  # noqa: E402
-from td_vio_eval import metrics as tm  # noqa: E402
-
 RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
 SCENARIO = "ci_v1_01_gs_td_sin40"
 # Measured (default sigma_o 0.0025): per-frame ATE 0.0100 m, td RMS from 5 s

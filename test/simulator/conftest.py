@@ -1,12 +1,6 @@
-import sys
-from pathlib import Path
-
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "scripts"))
-
-from td_vio_sim import scenario  # noqa: E402
+from td_vio_sim import scenario
 
 
 @pytest.fixture
