@@ -20,9 +20,9 @@ import numpy as np
 from . import evaluate as tev
 from . import trajectory_io as tio
 from . import metrics as tm
+from . import runner as trun
 
 REPO = os.path.realpath(os.path.join(os.path.dirname(__file__), "..", ".."))
-RUNNER = os.path.join(REPO, ".ws", "devel", "lib", "td_vio", "td_vio_run")
 SIMULATE = os.path.join(REPO, "scripts", "td_vio_simulate")
 REAL_CONFIG = os.path.join(REPO, "config", "euroc", "euroc_config_td.yaml")
 MODES = ("per-frame", "single", "off")
@@ -527,7 +527,8 @@ def main(argv=None):
     ap.add_argument("--baseline-name", help="its name in the table (default: the folder's name)")
     ap.add_argument("--baseline-td", help="the baseline's td (s or ms) for all cases: it stamps poses with the recorded "
                                           "image time, so they are re-stamped by it; <case>/td.txt overrides per case")
-    ap.add_argument("--runner", default=RUNNER, help="td_vio_run binary (default %(default)s)")
+    ap.add_argument("--runner", default=trun.find_runner(),
+                    help=f"td_vio_run binary (default %(default)s; ${trun.ENV} sets it)")
     ap.add_argument("--runner-arg", action="append", default=[], help="extra td_vio_run argument; repeatable")
     ap.add_argument("--seeds", default="0",
                     help="sweep seeds, e.g. 0,1,2 or 0-2 (default 0): each simulated case is rendered per seed with "
@@ -545,9 +546,8 @@ def main(argv=None):
     bad = [m for m in modes if m not in MODES]
     if bad:
         ap.error(f"--modes: unknown mode(s) {', '.join(bad)} (choose from {', '.join(MODES)})")
-    if not (os.path.isfile(args.runner) and os.access(args.runner, os.X_OK)):
-        print(f"benchmark: error: td_vio_run not found at {args.runner} (build the package: scripts/setup.sh)",
-              file=sys.stderr)
+    if not trun.is_runner(args.runner):
+        print(f"benchmark: error: {trun.missing_runner_message(args.runner)}", file=sys.stderr)
         return 2
     if not os.path.exists("/usr/bin/time"):
         print("benchmark: error: /usr/bin/time (GNU time) is needed for CPU time and peak RSS", file=sys.stderr)

@@ -18,12 +18,12 @@ import sys
 import numpy as np
 import yaml
 
+from td_vio_eval import runner as trun
 from td_vio_eval import trajectory_io as tio
 
 HERE = os.path.dirname(os.path.realpath(__file__))
 REPO = os.path.realpath(os.path.join(HERE, "..", ".."))
 SIMULATE = os.path.join(REPO, "scripts", "td_vio_simulate")
-DEFAULT_RUNNER = os.path.join(REPO, ".ws", "devel", "lib", "td_vio", "td_vio_run")
 
 
 def parse_seeds(text):
@@ -208,13 +208,13 @@ def main(argv=None):
     ap.add_argument("--limit", type=float, default=2.0, help="first-estimate goal after the first motion [s]")
     ap.add_argument("--out", required=True)
     ap.add_argument("--cache", default=None, help="rendered cases (default: <out>/data)")
-    ap.add_argument("--runner", default=DEFAULT_RUNNER)
+    ap.add_argument("--runner", default=trun.find_runner(), help=f"td_vio_run (default %(default)s; ${trun.ENV} sets it)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("runner_args", nargs="*", help="after --: passed to td_vio_run")
     args = ap.parse_args(argv)
     args.cache = args.cache or os.path.join(args.out, "data")
-    if not os.path.exists(args.runner):
-        sys.exit("start_bench: %s not found: build td_vio first (scripts/setup.sh) or pass --runner" % args.runner)
+    if not trun.is_runner(args.runner):
+        sys.exit("start_bench: " + trun.missing_runner_message(args.runner))
     os.makedirs(args.out, exist_ok=True)
     os.makedirs(args.cache, exist_ok=True)
     cases = []

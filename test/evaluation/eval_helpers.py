@@ -5,9 +5,11 @@ from pathlib import Path
 
 import numpy as np
 
+from td_vio_eval.runner import find_runner
+
 REPO = Path(__file__).resolve().parents[2]
 
-RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
+RUNNER = Path(find_runner())
 SHARED = Path(os.environ.get("TD_VIO_SHARED_DATA", REPO / ".." / "shared" / "data")).resolve()
 V1_01_GT = REPO / "test" / "data" / "euroc_v1_01" / "state_groundtruth.csv"
 # The 20 s CI flight with a +60 ms offset, cut to 10 s: enough for the initialiser and a few

@@ -25,8 +25,10 @@ import cv2
 import numpy as np
 import pytest
 
+from td_vio_eval.runner import find_runner
+
 REPO = Path(__file__).resolve().parents[2]
-RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
+RUNNER = Path(find_runner())
 SIMULATE = REPO / "scripts" / "td_vio_simulate"
 MATRIX = r"%s: !!opencv-matrix\s*rows: \d+\s*cols: \d+\s*dt: d\s*data: \[[^\]]*\]"
 

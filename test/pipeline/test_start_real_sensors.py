@@ -18,9 +18,10 @@ import pytest
 import yaml
 
 from td_vio_eval import trajectory_io as tio
+from td_vio_eval.runner import find_runner
 
 REPO = Path(__file__).resolve().parents[2]
-RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
+RUNNER = Path(find_runner())
 SIMULATE = REPO / "scripts" / "td_vio_simulate"
 
 

@@ -11,10 +11,11 @@ from pathlib import Path
 import pytest
 
 from td_vio_eval import metrics as tm
+from td_vio_eval.runner import find_runner
 from td_vio_eval import trajectory_io as tio
 
 REPO = Path(__file__).resolve().parents[2]
-RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
+RUNNER = Path(find_runner())
 SCENARIO = "ci_v1_01_gs_td_sin40"
 # Measured (default sigma_o 0.0025): per-frame ATE 0.0100 m, td RMS from 5 s
 # after the first estimate 3.42 ms, coverage 0.968 (a start from rest 0.59 s

@@ -6,8 +6,10 @@ import subprocess
 
 import pytest
 
+from td_vio_eval.runner import find_runner
+
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-RUN = os.path.join(REPO, ".ws", "devel", "lib", "td_vio", "td_vio_run")
+RUN = find_runner()
 EUROC = os.path.join(REPO, "config", "euroc", "euroc_config.yaml")
 
 
