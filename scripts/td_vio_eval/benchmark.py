@@ -229,20 +229,21 @@ def parse_time_v(path):
     return res
 
 
-def parse_runner_log(text):
-    res = {}
-    m = re.search(r"(\d+) frames in, (\d+) estimated, (\d+) resets", text)
-    if m:
-        res["frames_in"], res["frames_estimated"], res["resets"] = (int(x) for x in m.groups())
-    m = re.search(r"data ([0-9.]+) s processed in ([0-9.]+) s \(([0-9.]+)x real time\)", text)
-    if m:
-        res["data_s"], res["process_s"], res["realtime_factor"] = (float(x) for x in m.groups())
-    m = re.search(r"final td ([-0-9.e+]+) ms", text)
-    if m:
-        res["runner_final_td_ms"] = float(m.group(1))
-    m = re.search(r"ATE \(SE\(3\)-aligned, \d+ poses\): ([0-9.e+-]+) m", text)
-    if m:
-        res["runner_ate_m"] = float(m.group(1))
+# What a row takes from td_vio_run's summary.json: (run key, summary.json key).
+SUMMARY_KEYS = (("frames_in", "images_in"), ("frames_estimated", "estimated"), ("resets", "resets"),
+                ("data_s", "data_s"), ("process_s", "wall_s"), ("realtime_factor", "realtime_factor"),
+                ("first_estimate_s", "time_to_first_estimate_s"), ("coverage", "coverage"),
+                ("runner_ate_m", "ate_m"))
+
+
+def summary_facts(summary):
+    """The run facts of td_vio_run's summary.json; none without one (a run that failed early, an
+    older runner or another estimator: the table says "-")."""
+    if summary is None:
+        return {}
+    res = {key: summary.get(src) for key, src in SUMMARY_KEYS}
+    td = summary.get("final_td_s")
+    res["runner_final_td_ms"] = None if td is None else 1e3 * td
     return res
 
 
@@ -275,16 +276,7 @@ def run_one(case, mode, run_dir, runner, extra_args, lib_path=None):
             env["LD_LIBRARY_PATH"] = lib_path + (":" + env["LD_LIBRARY_PATH"] if env.get("LD_LIBRARY_PATH") else "")
         rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=env)
     res = {"exit": rc, "elapsed_s": time.time() - t0}
-    with open(os.path.join(run_dir, "run.log")) as f:
-        res.update(parse_runner_log(f.read()))
-    # td_vio_run's summary.json: time to first estimate and coverage (an
-    # older runner or another estimator has none; the table says "-").
-    summary = os.path.join(run_dir, "summary.json")
-    if os.path.exists(summary):
-        with open(summary) as f:
-            js = json.load(f)
-        res["first_estimate_s"] = js.get("time_to_first_estimate_s")
-        res["coverage"] = js.get("coverage")
+    res.update(summary_facts(trun.read_summary(run_dir)))
     res.update(parse_time_v(os.path.join(run_dir, "time.txt")))
     return res
 

@@ -116,14 +116,11 @@ def run_case(case, args):
         rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO)
     row = dict(case)
     row["exit"] = rc
-    summary_path = os.path.join(run_dir, "summary.json")
     if rc != 0:
         row["error"] = "td_vio_run exit %d (%s)" % (rc, os.path.join(run_dir, "run.log"))
         return row
-    if os.path.exists(summary_path):
-        with open(summary_path) as f:
-            s = json.load(f)
-    else:
+    s = trun.read_summary(run_dir)
+    if s is None:
         s = summary_from_outputs(run_dir, os.path.join(data, "td.csv"))
     with open(os.path.join(data, "info.yaml")) as f:
         info = yaml.safe_load(f)
