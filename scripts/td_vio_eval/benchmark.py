@@ -502,7 +502,7 @@ def find_baseline(base_dir, case):
     return None
 
 
-def main(argv=None):
+def make_parser():
     ap = argparse.ArgumentParser(prog="benchmark", description=(
         "td_vio's sweep: simulated flights with time offsets 0/+30/+60/+90/+120/-60 ms, a varying one and "
         "rolling vs global shutter, and the real EuRoC calibration bags at 0 and +60 ms, each with per-frame, "
@@ -530,141 +530,175 @@ def main(argv=None):
     ap.add_argument("--no-snapshot", action="store_true",
                     help="run td_vio_run in place instead of from a copy made at the start")
     ap.add_argument("--no-progress", action="store_true")
-    args = ap.parse_args(argv)
+    return ap
 
-    out = os.path.abspath(args.out or os.path.join(REPO, "output", "benchmark_short" if args.short else "benchmark"))
-    data_root = os.path.abspath(args.data or os.path.join(out, "data"))
-    modes = tuple(m.strip() for m in args.modes.split(",")) if args.modes else (SHORT_MODES if args.short else MODES)
-    bad = [m for m in modes if m not in MODES]
-    if bad:
-        ap.error(f"--modes: unknown mode(s) {', '.join(bad)} (choose from {', '.join(MODES)})")
-    if not trun.is_runner(args.runner):
-        print(f"benchmark: error: {trun.missing_runner_message(args.runner)}", file=sys.stderr)
-        return 2
-    if not os.path.exists("/usr/bin/time"):
-        print("benchmark: error: /usr/bin/time (GNU time) is needed for CPU time and peak RSS", file=sys.stderr)
-        return 2
-    try:
-        seeds = parse_seeds(args.seeds)
-    except ValueError:
-        ap.error(f"--seeds: expected e.g. 0,1,2 or 0-2, got {args.seeds!r}")
-    base_cases = build_cases(args.short, [c.strip() for c in args.cases.split(",")] if args.cases else None)
-    # A real bag is the same data under every seed (and the runs are deterministic): once.
-    cases = [c.with_seed(sd) for sd in seeds for c in base_cases if c.kind == "sim" or sd == seeds[0]]
-    multi = len(seeds) > 1
-    for c in cases:
-        if c.kind == "real" and not os.path.exists(c.bag):
-            print(f"benchmark: error: {c.bag}: no such file (set TD_VIO_SHARED_DATA)", file=sys.stderr)
-            return 2
-    if args.baseline and not os.path.isdir(args.baseline):
-        print(f"benchmark: error: {args.baseline}: no such folder (--baseline)", file=sys.stderr)
-        return 2
-    base_name = args.baseline_name or (os.path.basename(os.path.normpath(args.baseline)) if args.baseline else None)
-    try:
-        base_td = tev.parse_offset(args.baseline_td) if args.baseline_td else None
-    except ValueError:
-        ap.error(f"--baseline-td: expected an offset in s (0.06) or ms (60ms), got {args.baseline_td!r}")
-    os.makedirs(out, exist_ok=True)
-    os.makedirs(data_root, exist_ok=True)
-    t_start = time.time()
-    runner_desc = describe_runner(args.runner)
-    runner, lib_path = args.runner, None
-    if not args.no_snapshot:
-        runner, lib_path = snapshot_runner(args.runner, os.path.join(out, "td_vio_run_snapshot"))
 
+class SetupError(Exception):
+    """What the sweep cannot run without: main prints it and exits 2."""
+
+
+class Sweep:
+    """One invocation, checked: its cases (one per sweep seed; a real bag once), td modes,
+    folders and baseline."""
+
+    def __init__(self, ap, args):
+        self.args = args
+        self.out = os.path.abspath(args.out or os.path.join(REPO, "output", "benchmark_short" if args.short else "benchmark"))
+        self.data_root = os.path.abspath(args.data or os.path.join(self.out, "data"))
+        self.modes = tuple(m.strip() for m in args.modes.split(",")) if args.modes else (SHORT_MODES if args.short else MODES)
+        bad = [m for m in self.modes if m not in MODES]
+        if bad:
+            ap.error(f"--modes: unknown mode(s) {', '.join(bad)} (choose from {', '.join(MODES)})")
+        if not trun.is_runner(args.runner):
+            raise SetupError(trun.missing_runner_message(args.runner))
+        if not os.path.exists("/usr/bin/time"):
+            raise SetupError("/usr/bin/time (GNU time) is needed for CPU time and peak RSS")
+        try:
+            self.seeds = parse_seeds(args.seeds)
+        except ValueError:
+            ap.error(f"--seeds: expected e.g. 0,1,2 or 0-2, got {args.seeds!r}")
+        self.base_cases = build_cases(args.short, [c.strip() for c in args.cases.split(",")] if args.cases else None)
+        # A real bag is the same data under every seed (and the runs are deterministic): once.
+        self.cases = [c.with_seed(sd) for sd in self.seeds for c in self.base_cases
+                      if c.kind == "sim" or sd == self.seeds[0]]
+        self.multi = len(self.seeds) > 1
+        for c in self.cases:
+            if c.kind == "real" and not os.path.exists(c.bag):
+                raise SetupError(f"{c.bag}: no such file (set TD_VIO_SHARED_DATA)")
+        if args.baseline and not os.path.isdir(args.baseline):
+            raise SetupError(f"{args.baseline}: no such folder (--baseline)")
+        self.base_name = args.baseline_name or (os.path.basename(os.path.normpath(args.baseline)) if args.baseline else None)
+        try:
+            self.base_td = tev.parse_offset(args.baseline_td) if args.baseline_td else None
+        except ValueError:
+            ap.error(f"--baseline-td: expected an offset in s (0.06) or ms (60ms), got {args.baseline_td!r}")
+
+    @staticmethod
+    def key(c):
+        return (c.name, c.seed)
+
+    def run_dir(self, c, sub):
+        return os.path.join(self.out, c.name, f"seed{c.seed}", sub) if self.multi else os.path.join(self.out, c.name, sub)
+
+    def baseline_of(self, c):
+        """The baseline's run of case c, if any. A baseline folder holds one run per case: compared on
+        the first seed's render only."""
+        if self.args.baseline and c.seed == self.seeds[0]:
+            return find_baseline(self.args.baseline, c)
+        return None
+
+
+def find_renders(sweep):
+    """Takes finished renders of the simulated cases from --sim-cache or the data folder; returns
+    the cases still to render."""
     to_render = []
-    for c in cases:
+    for c in sweep.cases:
         if c.kind != "sim":
             continue
-        for d in ([os.path.join(x, n) for x in args.sim_cache for n in (data_name(c), c.name)] +
-                  [os.path.join(data_root, data_name(c))]):
+        for d in ([os.path.join(x, n) for x in sweep.args.sim_cache for n in (data_name(c), c.name)] +
+                  [os.path.join(sweep.data_root, data_name(c))]):
             if sim_ready(d, c.render_seed):
                 c.data_dir = os.path.abspath(d)
                 break
         if c.data_dir is None:
             to_render.append(c)
+    return to_render
 
-    def key(c):
-        return (c.name, c.seed)
 
-    def run_dir_of(c, sub):
-        return os.path.join(out, c.name, f"seed{c.seed}", sub) if multi else os.path.join(out, c.name, sub)
-    # A baseline folder holds one run per case: compared on the first seed's render only.
-    n_base = sum(1 for c in cases if args.baseline and c.seed == seeds[0] and find_baseline(args.baseline, c))
-    prog = Progress(len(to_render) + len(cases) * len(modes) + n_base, enabled=not args.no_progress)
-    prog.show("starting")
+def render_and_run(sweep, to_render, runner, lib_path, prog):
+    """Renders the missing cases, then runs td_vio_run on every case and mode, --jobs at a time.
+    Returns (render errors by case key, run results by case key + mode)."""
     failed_render = {}
-    with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futs = {pool.submit(render, c, data_root, os.path.join(data_root, data_name(c) + ".render.log")): c
+    with cf.ThreadPoolExecutor(max_workers=max(1, sweep.args.jobs)) as pool:
+        futs = {pool.submit(render, c, sweep.data_root, os.path.join(sweep.data_root, data_name(c) + ".render.log")): c
                 for c in to_render}
         for f in cf.as_completed(futs):
             c = futs[f]
             try:
                 c.data_dir = f.result()
             except RuntimeError as e:
-                failed_render[key(c)] = str(e)
+                failed_render[sweep.key(c)] = str(e)
             prog.step(f"rendered {data_name(c)}")
 
-        rows = []
         jobs = {}
-        for c in cases:
-            for m in modes:
-                if key(c) in failed_render:
+        for c in sweep.cases:
+            for m in sweep.modes:
+                if sweep.key(c) in failed_render:
                     continue
-                jobs[key(c) + (m,)] = pool.submit(run_one, c, m, run_dir_of(c, m), runner, args.runner_arg, lib_path)
+                jobs[sweep.key(c) + (m,)] = pool.submit(run_one, c, m, sweep.run_dir(c, m), runner,
+                                                        sweep.args.runner_arg, lib_path)
         results = {}
         for f in cf.as_completed(list(jobs.values())):
             k = next(k for k, v in jobs.items() if v is f)
             results[k] = f.result()
-            prog.step(f"ran {k[0]}" + (f" seed {k[1]}" if multi else "") + f" {k[2]}")
+            prog.step(f"ran {k[0]}" + (f" seed {k[1]}" if sweep.multi else "") + f" {k[2]}")
+    return failed_render, results
 
-    for c in cases:
-        for m in modes:
-            if key(c) in failed_render:
+
+def run_row(sweep, c, m, run):
+    """The row of td_vio's run on case c in mode m, evaluated unless it failed or estimated nothing."""
+    run_dir = sweep.run_dir(c, m)
+    est = os.path.join(run_dir, "vins_result_no_loop.csv")
+    ev, status = None, "ok"
+    if run["exit"] != 0:
+        status = f"run failed (exit {run['exit']})"
+    elif run.get("frames_estimated") == 0:
+        status = "no pose estimated"
+    else:
+        try:
+            ev = evaluate_dir(c, est, run_dir, td_bias=os.path.join(run_dir, "td_bias.csv"),
+                              timing=os.path.join(run_dir, "timing.csv"), settle_s=sweep.args.settle)
+        except (tio.InputError, tm.EvaluationError) as e:
+            status = f"evaluation failed: {e}"
+    row = row_of(c, m, ev, run, status)
+    if status != "ok":
+        row["ate_se3_m"] = None
+    return row
+
+
+def baseline_row(sweep, c, est):
+    """The row of the baseline's run `est` on case c, re-stamped by its td when it has one."""
+    ev, status, td_b = None, "ok", None
+    try:
+        td_b = baseline_td(sweep.args.baseline, c, sweep.base_td)
+        ev = evaluate_dir(c, est, sweep.run_dir(c, "baseline_" + sweep.base_name), restamp_s=td_b or 0.0)
+    except (tio.InputError, tm.EvaluationError) as e:
+        status = f"evaluation failed: {e}"
+    label = sweep.base_name + (f" (re-stamped {1e3 * td_b:+.1f} ms)" if td_b else " (as stamped)")
+    row = row_of(c, label, ev, None, status)
+    row["baseline_restamp_ms"] = None if td_b is None else 1e3 * td_b
+    return row
+
+
+def collect_rows(sweep, failed_render, results, prog):
+    rows = []
+    for c in sweep.cases:
+        for m in sweep.modes:
+            if sweep.key(c) in failed_render:
                 rows.append(row_of(c, m, None, None, "render failed"))
-                continue
-            run = results[key(c) + (m,)]
-            run_dir = run_dir_of(c, m)
-            est = os.path.join(run_dir, "vins_result_no_loop.csv")
-            ev, status = None, "ok"
-            if run["exit"] != 0:
-                status = f"run failed (exit {run['exit']})"
-            elif run.get("frames_estimated") == 0:
-                status = "no pose estimated"
             else:
-                try:
-                    ev = evaluate_dir(c, est, run_dir, td_bias=os.path.join(run_dir, "td_bias.csv"),
-                                      timing=os.path.join(run_dir, "timing.csv"), settle_s=args.settle)
-                except (tio.InputError, tm.EvaluationError) as e:
-                    status = f"evaluation failed: {e}"
-            rows.append(row_of(c, m, ev, run, status))
-            if status != "ok":
-                rows[-1]["ate_se3_m"] = None
-        if args.baseline and c.seed == seeds[0]:
-            f = find_baseline(args.baseline, c)
-            if f:
-                ev, status, td_b = None, "ok", None
-                try:
-                    td_b = baseline_td(args.baseline, c, base_td)
-                    ev = evaluate_dir(c, f, run_dir_of(c, "baseline_" + base_name), restamp_s=td_b or 0.0)
-                except (tio.InputError, tm.EvaluationError) as e:
-                    status = f"evaluation failed: {e}"
-                label = base_name + (f" (re-stamped {1e3 * td_b:+.1f} ms)" if td_b else " (as stamped)")
-                rows.append(row_of(c, label, ev, None, status))
-                rows[-1]["baseline_restamp_ms"] = None if td_b is None else 1e3 * td_b
-                prog.step(f"baseline {c.name}")
-    prog.close()
+                rows.append(run_row(sweep, c, m, results[sweep.key(c) + (m,)]))
+        est = sweep.baseline_of(c)
+        if est:
+            rows.append(baseline_row(sweep, c, est))
+            prog.step(f"baseline {c.name}")
+    return rows
 
-    plots = summary_plots(out, [r for r in rows if r["status"] == "ok"], modes)
+
+def report(sweep, rows, t_start, runner_desc):
+    """Plots, results.md, results.csv and results.json; returns the header and table to print."""
+    args, seeds, modes = sweep.args, sweep.seeds, sweep.modes
+    plots = summary_plots(sweep.out, [r for r in rows if r["status"] == "ok"], modes)
     table = markdown_table(rows)
-    if multi:
+    if sweep.multi:
         table += f"\n\nOver the seeds {','.join(str(x) for x in seeds)} (real bags: once):\n\n" + aggregate_table(rows)
-    notes = [f"- {r['case']}" + (f" seed {r['seed']}" if multi else "") + f" {r['mode']}: {r['status']}"
+    notes = [f"- {r['case']}" + (f" seed {r['seed']}" if sweep.multi else "") + f" {r['mode']}: {r['status']}"
              for r in rows if r["status"] != "ok"]
     if notes:
         table += "\n\n" + "\n".join(notes)
     elapsed = time.time() - t_start
-    header = (f"td_vio benchmark ({'short' if args.short else 'full'}): {len(base_cases)} cases x {len(modes)} td modes"
+    base_name = sweep.base_name
+    header = (f"td_vio benchmark ({'short' if args.short else 'full'}): {len(sweep.base_cases)} cases x {len(modes)} td modes"
               f" x {len(seeds)} seed(s) (each simulated case rendered with its own simulator seed)"
               f"{', baseline ' + base_name if base_name else ''}; {elapsed / 60:.1f} min on {describe_machine()}; "
               f"{runner_desc}\n"
@@ -673,14 +707,43 @@ def main(argv=None):
               f"td_k - true td and mean td_k from {args.settle:g} s after the first estimate (true td: middle image row's capture time "
               "- stamp); frame: estimator solve + marginalisation per estimated frame; CPU and peak RSS from "
               "/usr/bin/time -v of td_vio_run.")
-    with open(os.path.join(out, "results.md"), "w") as f:
+    with open(os.path.join(sweep.out, "results.md"), "w") as f:
         f.write(header + "\n\n" + table + "\n")
-    write_csv(os.path.join(out, "results.csv"), rows)
-    with open(os.path.join(out, "results.json"), "w") as f:
+    write_csv(os.path.join(sweep.out, "results.csv"), rows)
+    with open(os.path.join(sweep.out, "results.json"), "w") as f:
         json.dump({"rows": rows, "modes": list(modes), "elapsed_s": elapsed, "plots": plots}, f, indent=1)
+    return header, table
+
+
+def main(argv=None):
+    ap = make_parser()
+    args = ap.parse_args(argv)
+    try:
+        sweep = Sweep(ap, args)
+    except SetupError as e:
+        print(f"benchmark: error: {e}", file=sys.stderr)
+        return 2
+    os.makedirs(sweep.out, exist_ok=True)
+    os.makedirs(sweep.data_root, exist_ok=True)
+    t_start = time.time()
+    runner_desc = describe_runner(args.runner)
+    runner, lib_path = args.runner, None
+    if not args.no_snapshot:
+        runner, lib_path = snapshot_runner(args.runner, os.path.join(sweep.out, "td_vio_run_snapshot"))
+
+    to_render = find_renders(sweep)
+    n_base = sum(1 for c in sweep.cases if sweep.baseline_of(c))
+    prog = Progress(len(to_render) + len(sweep.cases) * len(sweep.modes) + n_base, enabled=not args.no_progress)
+    prog.show("starting")
+    failed_render, results = render_and_run(sweep, to_render, runner, lib_path, prog)
+    rows = collect_rows(sweep, failed_render, results, prog)
+    prog.close()
+
+    header, table = report(sweep, rows, t_start, runner_desc)
     print(header)
     print()
     print(table)
+    out, multi = sweep.out, sweep.multi
     print(f"\nresults: {out}/results.md, results.csv, summary_*.png; per run: {out}/<case>/{'seed<n>/' if multi else ''}<mode>/*.png")
     # An estimator that never initialises is a result in the table; a crash or unreadable output is not.
     broken = [r for r in rows if r["status"] not in ("ok", "no pose estimated")]
