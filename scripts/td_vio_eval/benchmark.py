@@ -229,7 +229,7 @@ def parse_time_v(path):
     return res
 
 
-# What a row takes from td_vio_run's summary.json: (run key, summary.json key).
+# A run's facts from td_vio_run's summary.json: (key in the run's results, key in summary.json).
 SUMMARY_KEYS = (("frames_in", "images_in"), ("frames_estimated", "estimated"), ("resets", "resets"),
                 ("data_s", "data_s"), ("process_s", "wall_s"), ("realtime_factor", "realtime_factor"),
                 ("first_estimate_s", "time_to_first_estimate_s"), ("coverage", "coverage"),
