@@ -1,15 +1,15 @@
 """Paths and writers shared by td_vio's evaluation tests (a module of its own: the name
 `conftest` is shared by every test folder)."""
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "scripts"))
+from td_vio_eval.runner import find_runner
 
-RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
+REPO = Path(__file__).resolve().parents[2]
+
+RUNNER = Path(find_runner())
 SHARED = Path(os.environ.get("TD_VIO_SHARED_DATA", REPO / ".." / "shared" / "data")).resolve()
 V1_01_GT = REPO / "test" / "data" / "euroc_v1_01" / "state_groundtruth.csv"
 # The 20 s CI flight with a +60 ms offset, cut to 10 s: enough for the initialiser and a few
