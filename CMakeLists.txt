@@ -17,6 +17,9 @@ find_package(catkin REQUIRED COMPONENTS ${TD_VIO_CATKIN_DEPS} message_generation
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
+# td_vio_eval and td_vio_sim (setup.py) on the devel and install space's PYTHONPATH;
+# catkin wants this before generate_messages() and the dynamic_reconfigure options.
+catkin_python_setup()
 
 add_message_files(DIRECTORY msg)
 generate_messages(DEPENDENCIES std_msgs)
@@ -150,3 +153,11 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/initialization.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/estimator.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/ros_product.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/robustness.cmake)
+
+# td_vio_run's ROS-free parts, in the pipeline library: its command line and
+# the ground truth's rotation to gravity.
+target_sources(td_vio_pipeline PRIVATE src/pipeline/run_options.cpp src/pipeline/ground_truth_gravity.cpp)
+if(CATKIN_ENABLE_TESTING)
+  td_vio_gtest(test_run_options test/pipeline/test_run_options.cpp)
+  target_link_libraries(test_run_options td_vio_pipeline)
+endif()

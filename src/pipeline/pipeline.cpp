@@ -130,8 +130,10 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
   auto fed_imu = std::make_shared<double>(-1e300);
   return [init, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
                                      InitialState* out, std::string* why) {
-    // Time went back (a restarted stream): start from nothing.
-    if ((!imu.empty() && imu.back().t < *fed_imu) || (!frames.empty() && frames.back().stamp < *fed_frames)) {
+    // A new stream: the IMU jumped back (by the monitor's rule, on which the
+    // pipeline restarted its buffer) or the frames went back. Start from nothing.
+    if ((!imu.empty() && ImuStreamMonitor::isJumpBack(imu.back().t, *fed_imu)) ||
+        (!frames.empty() && frames.back().stamp < *fed_frames)) {
       init->reset();
       *fed_frames = *fed_imu = -1e300;
     }
@@ -140,13 +142,12 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
         init->addImu(s);
         *fed_imu = s.t;
       }
-    // A frame joins once the IMU reaches past it by the search range, which
-    // the initialiser widens for large offsets.
+    // The initialiser's own options: it widens the offset search for large offsets.
     const InitializerOptions& o = init->options();
-    const double margin = (o.enable_td_search ? o.td_search.range + o.td_search.coarse_step : std::abs(o.td_initial)) + 0.03;
+    const double imu_span_to_join = o.imuSpanToJoin();
     bool added = false;
     for (const TrackedFrame& f : frames)
-      if (f.stamp > *fed_frames && !imu.empty() && imu.back().t >= f.stamp + margin) {
+      if (f.stamp > *fed_frames && !imu.empty() && imu.back().t >= f.stamp + imu_span_to_join) {
         init->addFrame(f);
         *fed_frames = f.stamp;
         added = true;
@@ -257,14 +258,19 @@ std::vector<EstimatorOutput> Pipeline::poll() {
       continue;
     }
     EstimatorOutput out;
-    if (!estimator_->processFrame(f, &out)) break;  // waiting for IMU
+    const FrameOutcome outcome = estimator_->processFrame(f, &out);
+    if (outcome == FrameOutcome::kWaitingForImu || outcome == FrameOutcome::kNotInitialized) break;
     const double stamp = f.stamp;
     queue_.pop_front();
     std::string message;
     if (imu_monitor_.onFrame(stamp, estimator_->initialized(), estimator_->failureReason(), &message)) note(message);
-    if (!estimator_->initialized()) {
+    if (outcome == FrameOutcome::kFailedAndReset) {
       ++stats_.resets;
       stats_.reset_reasons.push_back(estimator_->failureReason());
+      continue;
+    }
+    if (outcome == FrameOutcome::kNotNewer) {
+      ++stats_.frames_not_newer;
       continue;
     }
     ++stats_.frames_estimated;

@@ -11,18 +11,17 @@ by each constant's comment."""
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "scripts"))
+from td_vio_eval import trajectory_io as tio
+from td_vio_eval.runner import find_runner
 
-from td_vio_eval import io as tio  # noqa: E402
-RUNNER = REPO / ".ws" / "devel" / "lib" / "td_vio" / "td_vio_run"
+REPO = Path(__file__).resolve().parents[2]
+RUNNER = Path(find_runner())
 SIMULATE = REPO / "scripts" / "td_vio_simulate"
 
 
