@@ -68,7 +68,7 @@ class InitializerNodelet : public nodelet::Nodelet {
     // Gaps are the estimator nodelet's to report (it sees the same stream);
     // here only a jump back matters: it starts a new stream.
     if (imu_monitor_.onImu(s, r, newest, false, &message)) {
-      NODELET_WARN("%s: initialising from the new stream", message.c_str());
+      NODELET_WARN("%s: initialising from it", message.c_str());
       init_->reset();
       waiting_.clear();
       r = init_->addImu(s);
