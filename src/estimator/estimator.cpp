@@ -39,6 +39,7 @@ ImuPushResult Estimator::addImu(const ImuSample& s) { return imu_.push(s); }
 
 void Estimator::reset(const std::string& why) {
   window_.clear();
+  recent_views_.clear();
   landmarks_.clear();
   prior_.reset();
   rejected_ids_.clear();
@@ -229,6 +230,7 @@ FrameOutcome Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out
     return FrameOutcome::kFailedAndReset;
   }
   fillOutput(o);
+  recordNewestView();
   forgetUntrackedRejections(t);
   slideWindow(&o->marginalization_ms);
   // IMU older than the window (with room for negative offsets) is not needed again.

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -70,16 +71,28 @@ std::string Estimator::checkFailure(const NavState& before) const {
   return "";
 }
 
+Estimator::ViewRecord Estimator::viewRecordOf(const Frame& f) const {
+  return ViewRecord{f.stamp, f.obs, f.propagation->state.q_w_b, stateOf(f)};
+}
+
+void Estimator::recordNewestView() {
+  const double stamp = window_.back()->stamp;
+  recent_views_.push_back(viewRecordOf(*window_.back()));
+  // Later frames compare with the newest record still_baseline old or older.
+  while (recent_views_.size() > 1 && recent_views_[1].stamp <= stamp - opt_.still_baseline) recent_views_.pop_front();
+}
+
 bool Estimator::framePauses(const Frame& n) const {
-  const Frame* r = nullptr;
-  for (auto it = window_.rbegin(); it != window_.rend(); ++it)
-    if ((*it)->stamp <= n.stamp - opt_.still_baseline) {
-      r = it->get();
-      break;
-    }
+  // The newest view still_baseline old: a recorded one, else (just after
+  // initialisation) a window frame.
+  std::optional<ViewRecord> r;
+  for (auto it = recent_views_.rbegin(); it != recent_views_.rend() && !r; ++it)
+    if (it->stamp <= n.stamp - opt_.still_baseline) r = *it;
+  for (auto it = window_.rbegin(); it != window_.rend() && !r; ++it)
+    if ((*it)->stamp <= n.stamp - opt_.still_baseline) r = viewRecordOf(**it);
   if (!r) return false;
   const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
-  const Matrix3d R_n_r = ((n.propagation->state.q_w_b * q_b_c).conjugate() * (r->propagation->state.q_w_b * q_b_c)).toRotationMatrix();
+  const Matrix3d R_n_r = ((n.propagation->state.q_w_b * q_b_c).conjugate() * (r->q_w_b_corrected * q_b_c)).toRotationMatrix();
   std::vector<double> moved;
   for (const auto& [id, xy] : n.obs) {
     auto o = r->obs.find(id);
@@ -96,7 +109,7 @@ bool Estimator::framePauses(const Frame& n) const {
   // gravity and bias taken out, integrate to a velocity. The bound scales
   // with the accelerometer's noise, as the speed a still IMU integrates to
   // does (about 0.007 m/s over 0.3 s at acc_n 0.1).
-  const NavState x = stateOf(*r);
+  const NavState& x = r->state;
   Quaterniond q = x.q_w_b;
   Vector3d v = Vector3d::Zero();
   double worst = 0.0;

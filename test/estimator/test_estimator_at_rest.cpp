@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
 #include <random>
 
@@ -22,17 +23,28 @@ struct StillRecording {
 
 // 200 Hz IMU of a level sensor (white noise of the YAML's acc_n 0.1 and
 // gyr_n 0.01 per reading) and 20 Hz frames of 60 points 2-4 m away (camera =
-// body). At rest until `moves_from`, then accelerating along x at 0.5 m/s^2.
-StillRecording stillRecording(double moves_from = 1e9) {
+// body). At rest until `moves_from`, then accelerating along x at 0.5 m/s^2;
+// with `stops`, for 1 s, then braking for 1 s to a pause 0.5 m further.
+StillRecording stillRecording(double moves_from = 1e9, bool stops = false) {
   StillRecording r;
   std::mt19937 rng(11);
   std::normal_distribution<double> n(0.0, 1.0);
   const double accel = 0.5;
-  auto x_at = [&](double t) { return t > moves_from ? 0.5 * accel * (t - moves_from) * (t - moves_from) : 0.0; };
+  auto accel_at = [&](double t) {
+    if (t <= moves_from) return 0.0;
+    if (!stops || t <= moves_from + 1.0) return accel;
+    return t <= moves_from + 2.0 ? -accel : 0.0;
+  };
+  auto x_at = [&](double t) {
+    const double tau = std::min(t - moves_from, stops ? 1.0 : 1e9);
+    if (tau <= 0.0) return 0.0;
+    const double braking = stops ? std::clamp(t - moves_from - 1.0, 0.0, 1.0) : 0.0;
+    return 0.5 * accel * tau * tau + accel * braking - 0.5 * accel * braking * braking;
+  };
   for (int i = 0; i <= 200 * 8; ++i) {
     ImuSample s;
     s.t = 0.005 * i;
-    s.acc = Vector3d(s.t > moves_from ? accel : 0.0, 0, 9.81) + 0.1 * Vector3d(n(rng), n(rng), n(rng));
+    s.acc = Vector3d(accel_at(s.t), 0, 9.81) + 0.1 * Vector3d(n(rng), n(rng), n(rng));
     s.gyr = 0.01 * Vector3d(n(rng), n(rng), n(rng));
     r.imu.push_back(s);
   }
@@ -172,4 +184,43 @@ TEST(EstimatorAtRest, MeasuredGyroBiasHoldsThroughTheFirstMotion) {
   // bounds 25 % above and half of the unheld run's.
   EXPECT_LT(with_prior, 0.025);
   EXPECT_LT(with_prior, 0.5 * without);
+}
+
+TEST(EstimatorAtRest, HoldsAPauseAfterMotion) {
+  // From rest, 2 s of motion (0.5 m, up to 0.5 m/s), then 2.95 s standing
+  // still with 60 well-tracked points: no frame of the pause is a keyframe,
+  // so the frame the check compares with (0.3 s earlier) has left the
+  // window. Over those 0.3 s this IMU's white noise alone integrates to
+  // about 0.007 m/s, so a fixed bound of 0.01 m/s misses many frames.
+  const double moves_from = 1.5, stops_at = 3.5;
+  const StillRecording rec = stillRecording(moves_from, true);
+  const RunResult r = run(rec, consumerImuOptions());
+  ASSERT_GT(r.newest.size(), 100u);
+  int pause = 0, held = 0;
+  for (const auto& [t, rest] : r.at_rest) {
+    if (t > moves_from + 0.2 && t < stops_at) {
+      EXPECT_FALSE(rest) << t;
+    }
+    // The check compares with the frame 0.3 s earlier, which must be still.
+    if (t > stops_at + 0.35) {
+      ++pause;
+      held += rest;
+    }
+  }
+  Vector3d p_first = Vector3d::Zero(), p_last = Vector3d::Zero();
+  double span = 0.0;
+  for (const EstimatorOutput& o : r.newest) {
+    if (o.stamp <= stops_at + 0.35) continue;
+    if (p_first.isZero()) p_first = o.state.p_w_b;
+    p_last = o.state.p_w_b;
+    span = std::max(span, (o.state.p_w_b - p_first).norm());
+  }
+  std::printf("pause: %d of %d frames held at zero velocity; position moved %.4f m (at most), %.4f m at the end; x %.4f m "
+              "(true 0.5)\n", held, pause, span, (p_last - p_first).norm(), p_last.x());
+  ASSERT_GT(pause, 45);
+  EXPECT_GE(held, 0.9 * pause);
+  // Measured 0.010 m (the landmarks of the keyframes before the pause hold
+  // the position; so they do without the zero-velocity factors).
+  EXPECT_LT(span, 0.015);
+  EXPECT_NEAR(p_last.x(), 0.5, 0.025);
 }

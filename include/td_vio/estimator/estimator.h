@@ -270,6 +270,18 @@ class Estimator {
   // Failure and pauses (failure_check.cpp).
   // Whether a frame that joined the window pauses (see max_pause_motion_px).
   bool framePauses(const Frame& frame) const;
+  // A frame as the pause check compares with it. Kept for still_baseline
+  // after it was the newest, also once it left the window: in a pause no
+  // frame is a keyframe, so the window holds none from the pause that is
+  // still_baseline old.
+  struct ViewRecord {
+    double stamp = 0.0;
+    std::map<int, Eigen::Vector2d> obs;
+    Eigen::Quaterniond q_w_b_corrected;  // at t + td, when the features were seen
+    NavState state;                      // at t
+  };
+  ViewRecord viewRecordOf(const Frame& frame) const;
+  void recordNewestView();
   std::string checkFailure(const NavState& before) const;
 
   // Leaving the window (window_marginalization.cpp).
@@ -297,6 +309,7 @@ class Estimator {
   bool initialized_ = false;
   std::string failure_;
   std::deque<std::unique_ptr<Frame>> window_;
+  std::deque<ViewRecord> recent_views_;  // the newest frames after their solve, oldest first
   std::map<int, Landmark> landmarks_;
   double extrinsic_[7];
   std::shared_ptr<Marginalization> prior_;
