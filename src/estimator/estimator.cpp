@@ -217,7 +217,7 @@ FrameOutcome Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out
 
   // Rebuild caches an offset has outgrown (and propagate every frame).
   rebuildOutgrownCaches();
-  if (!window_.back()->still) window_.back()->still = framePauses(*window_.back());
+  if (opt_.pause_recorded_views && !window_.back()->still) window_.back()->still = framePauses(*window_.back());
   triangulate();
   EstimatorOutput local;
   EstimatorOutput* o = out ? out : &local;
@@ -230,7 +230,11 @@ FrameOutcome Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out
     return FrameOutcome::kFailedAndReset;
   }
   fillOutput(o);
-  recordNewestView();
+  if (opt_.pause_recorded_views) {
+    recordNewestView();
+  } else if (!window_.back()->still) {
+    window_.back()->still = framePauses(*window_.back());
+  }
   forgetUntrackedRejections(t);
   slideWindow(&o->marginalization_ms);
   // IMU older than the window (with room for negative offsets) is not needed again.

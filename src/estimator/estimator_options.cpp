@@ -50,6 +50,7 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.onset_td_searches = y.integer("onset_td_searches", o.onset_td_searches);
   if (o.onset_td_searches < 0) throw ConfigError(yaml_path + ": key 'onset_td_searches' must be >= 0 (0: no search)");
   o.marginalize_ended_tracks = y.integer("marginalize_ended_tracks", o.marginalize_ended_tracks ? 1 : 0) != 0;
+  o.pause_recorded_views = y.integer("pause_recorded_views", o.pause_recorded_views ? 1 : 0) != 0;
   o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
   o.gauge_prior = y.integer("gauge_prior", o.gauge_prior ? 1 : 0) != 0;

@@ -86,7 +86,7 @@ bool Estimator::framePauses(const Frame& n) const {
   // The newest view still_baseline old: a recorded one, else (just after
   // initialisation) a window frame.
   std::optional<ViewRecord> r;
-  for (auto it = recent_views_.rbegin(); it != recent_views_.rend() && !r; ++it)
+  for (auto it = recent_views_.rbegin(); it != recent_views_.rend() && opt_.pause_recorded_views && !r; ++it)
     if (it->stamp <= n.stamp - opt_.still_baseline) r = *it;
   for (auto it = window_.rbegin(); it != window_.rend() && !r; ++it)
     if ((*it)->stamp <= n.stamp - opt_.still_baseline) r = viewRecordOf(**it);
@@ -124,7 +124,7 @@ bool Estimator::framePauses(const Frame& n) const {
     q = q1;
     worst = std::max(worst, v.norm());
   }
-  return worst <= opt_.pause_velocity_sigmas * std::sqrt(noise_var);
+  return worst <= (opt_.pause_recorded_views ? opt_.pause_velocity_sigmas * std::sqrt(noise_var) : opt_.max_pause_velocity);
 }
 
 }  // namespace td_vio

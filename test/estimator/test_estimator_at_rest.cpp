@@ -194,7 +194,9 @@ TEST(EstimatorAtRest, HoldsAPauseAfterMotion) {
   // about 0.007 m/s, so a fixed bound of 0.01 m/s misses many frames.
   const double moves_from = 1.5, stops_at = 3.5;
   const StillRecording rec = stillRecording(moves_from, true);
-  const RunResult r = run(rec, consumerImuOptions());
+  EstimatorOptions opt = consumerImuOptions();
+  opt.pause_recorded_views = true;
+  const RunResult r = run(rec, opt);
   ASSERT_GT(r.newest.size(), 100u);
   int pause = 0, held = 0;
   for (const auto& [t, rest] : r.at_rest) {

@@ -71,24 +71,11 @@ def sim3_scale_after(out, data, start_s):
     return float(np.trace(np.diag(S) @ D) / var_e)
 
 
-def moving_at(data, stamps):
-    """Whether the ground truth moves at each stamp: speed above 0.05 m/s or
-    rotation above 0.05 rad/s (the benches' first-motion rule). At rest the
-    images say nothing about the offset, and an offset error moves no pose."""
-    d = np.loadtxt(data / "groundtruth.tum", comments="#", ndmin=2)
-    speed = np.linalg.norm(np.gradient(d[:, 1:4], d[:, 0], axis=0), axis=1)
-    q = d[:, 4:8] / np.linalg.norm(d[:, 4:8], axis=1, keepdims=True)
-    turn = 2.0 * np.arccos(np.clip(np.abs(np.sum(q[1:] * q[:-1], axis=1)), 0.0, 1.0)) / np.diff(d[:, 0])
-    moving = (speed > 0.05) | (np.append(turn, 0.0) > 0.05)
-    return np.interp(stamps, d[:, 0], moving.astype(float)) > 0.5
-
-
 def td_errors_after(out, data, start_s):
-    """|td_k - true td| [s] of the frames estimated after start_s while the
-    body moves."""
+    """|td_k - true td| [s] of the frames estimated after start_s."""
     est = np.loadtxt(out / "td_bias.csv", delimiter=",", comments="#", ndmin=2)
     truth = tio.read_sim_td(str(data / "td.csv"))
-    sel = (est[:, 0] >= est[0, 0] + start_s) & moving_at(data, est[:, 0])
+    sel = est[:, 0] >= est[0, 0] + start_s
     idx = np.clip(np.searchsorted(truth["stamp_s"], est[sel, 0] - 1e-4), 0, len(truth["stamp_s"]) - 1)
     return np.abs(est[sel, 2] - truth["td_s"][idx])
 

@@ -76,20 +76,29 @@ struct EstimatorOptions {
   // from rest (InitialState::at_rest): every frame whose features moved at
   // most max_still_motion_px (median, virtual focal) from the first window
   // frame's, until the first frame that moves. Later, a pause or a pan about
-  // the IMU: a frame whose features, with the rotation from the window frame
+  // the IMU: a frame whose features, with the rotation from the frame
   // still_baseline earlier taken out, moved at most max_pause_motion_px
   // (no translation to triangulate from, and the IMU alone would drift),
   // when the IMU over that span, rotated into the world with the window's
-  // biases and gravity taken out, integrates to a speed within
-  // pause_velocity_sigmas of what the accelerometer's white noise (acc_n per
-  // reading, three axes) reaches over the span. The frame is checked when it
-  // joins the window, so its first solve holds it already.
+  // biases and gravity taken out, integrates to at most max_pause_velocity.
   // Both need min_still_features common features.
   double max_still_motion_px = 1.0;
   double max_pause_motion_px = 1.0;
-  double pause_velocity_sigmas = 3.0;
+  double max_pause_velocity = 0.01;   // [m/s]
   double still_baseline = 0.3;        // [s]
   int min_still_features = 10;
+  // The pause check as it should be, off by default until it holds on the
+  // held-out benches (BENCHMARKS.md, "Pauses in a well-tracked scene"); YAML
+  // key pause_recorded_views. Without it the earlier frame is looked for in
+  // the window only, and a pause makes no keyframes, so in a well-tracked
+  // scene the window has none 0.3 s old and no pause is ever held. With it:
+  // the frame is compared with a record of the frame that was the newest
+  // still_baseline earlier; the IMU bound is pause_velocity_sigmas times
+  // what the accelerometer's white noise (acc_n per reading, three axes)
+  // integrates to over the span, in place of max_pause_velocity; and the
+  // frame is checked when it joins the window, so its first solve holds it.
+  bool pause_recorded_views = false;
+  double pause_velocity_sigmas = 3.0;
   double zero_velocity_sigma = 0.01;  // [m/s]
   bool gauge_prior = true;  // hold the first frame's position and yaw (1 mm, 1 mrad) at initialisation
   // Started from rest, the images have said nothing about td yet, and the
