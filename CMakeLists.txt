@@ -110,6 +110,8 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_gtest(test_imu_buffer test/imu/test_imu_buffer.cpp)
   td_vio_gtest(test_propagation_cache test/imu/test_propagation_cache.cpp)
   td_vio_gtest(test_vins_config test/config/test_vins_config.cpp)
+  td_vio_gtest(test_estimator_options test/estimator/test_estimator_options.cpp)
+  target_link_libraries(test_estimator_options td_vio_estimator)
   td_vio_gtest(test_camera_model test/camera/test_camera_model.cpp)
 
   # Simulated data the tests read, rendered at build time of the tests.

@@ -21,6 +21,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_estimator_factors td_vio_estimator)
   td_vio_gtest(test_estimator_at_rest test/estimator/test_estimator_at_rest.cpp)
   target_link_libraries(test_estimator_at_rest td_vio_estimator)
+  td_vio_gtest(test_estimator_window test/estimator/test_estimator_window.cpp)
+  target_link_libraries(test_estimator_window td_vio_estimator)
 endif()
 
 # Pipeline (tracker -> initialiser -> estimator), ROS-free.

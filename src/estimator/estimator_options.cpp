@@ -6,8 +6,11 @@
 #include "td_vio/config/yaml_reader.h"
 
 #include <Eigen/SVD>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/core/persistence.hpp>
 
 #include <cmath>
+#include <stdexcept>
 
 namespace td_vio {
 
@@ -63,6 +66,37 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   if (!(o.sigma_o > 0)) throw ConfigError(yaml_path + ": key 'sigma_o' must be positive");
   if (o.max_num_iterations < 1) throw ConfigError(yaml_path + ": key 'max_num_iterations' must be >= 1");
   return o;
+}
+
+void EstimatorOptions::save(const std::string& yaml_path) const {
+  cv::FileStorage fs(yaml_path, cv::FileStorage::WRITE);
+  if (!fs.isOpened()) throw std::runtime_error(yaml_path + ": cannot be written");
+  cv::Mat R, t;
+  cv::eigen2cv(Eigen::Matrix3d(R_b_c), R);
+  cv::eigen2cv(Eigen::Vector3d(p_b_c), t);
+  auto flag = [](bool b) { return b ? 1 : 0; };
+  fs.writeComment("td_vio estimator options of this run");
+  // The keys load() reads.
+  fs << "estimate_td" << flag(estimate_td) << "td" << td << "rolling_shutter" << flag(rolling_shutter)
+     << "rolling_shutter_tr" << rolling_shutter_tr << "image_height" << image_height << "estimate_extrinsic"
+     << estimate_extrinsic << "extrinsicRotation" << R << "extrinsicTranslation" << t << "acc_n" << noise.acc_n
+     << "gyr_n" << noise.gyr_n << "acc_w" << noise.acc_w << "gyr_w" << noise.gyr_w << "g_norm" << g_norm
+     << "max_solver_time" << max_solver_time << "max_num_iterations" << max_num_iterations << "keyframe_parallax"
+     << keyframe_parallax << "sigma_o" << sigma_o << "num_keyframes" << num_keyframes << "num_recent_frames"
+     << num_recent << "single_td" << flag(single_td) << "prior_landmarks" << prior_landmarks << "onset_td_searches"
+     << onset_td_searches << "marginalize_ended_tracks" << flag(marginalize_ended_tracks) << "pause_recorded_views"
+     << flag(pause_recorded_views) << "function_tolerance" << function_tolerance << "initial_trust_region_radius"
+     << initial_trust_region_radius << "gauge_prior" << flag(gauge_prior) << "acc_bias_prior_sigma"
+     << acc_bias_prior_sigma << "td_anchor_sigma" << td_anchor_sigma;
+  // Fields without a YAML key, for the record.
+  fs << "min_tracked_for_keyframe" << min_tracked_for_keyframe << "focal" << focal << "num_threads" << num_threads
+     << "min_solve_landmarks" << min_solve_landmarks << "max_imu_only_time" << max_imu_only_time
+     << "max_imu_only_speed" << max_imu_only_speed << "max_still_motion_px" << max_still_motion_px
+     << "max_pause_motion_px" << max_pause_motion_px << "max_pause_velocity" << max_pause_velocity << "still_baseline"
+     << still_baseline << "min_still_features" << min_still_features << "pause_velocity_sigmas"
+     << pause_velocity_sigmas << "zero_velocity_sigma" << zero_velocity_sigma << "onset_td_search_range"
+     << onset_td_search_range << "onset_td_search_step" << onset_td_search_step << "onset_td_decisive_cost"
+     << onset_td_decisive_cost;
 }
 
 }  // namespace td_vio

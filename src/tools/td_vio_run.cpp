@@ -454,6 +454,8 @@ int runTdVio(const RunOptions& run) {
   chooseTopics(run, imu_topic, image_topic, &in);
 
   TrajectoryWriter writer(run.out_dir);
+  // Every estimator option this run starts with, thresholds without a YAML key included.
+  pipeline.estimator().options().save(writer.directory() + "/estimator_options.yaml");
   RunResults results;
   runBag(in, run, &pipeline, &writer, gt, &results);
 
@@ -463,7 +465,8 @@ int runTdVio(const RunOptions& run) {
   if (results.last && pipeline.estimator().options().estimate_extrinsic != 0)
     writeExtrinsic(*results.last, pipeline.estimator().options().estimate_extrinsic, &writer);
   writeSummary(&results, pipeline, solve, !gt.empty(), run.out_dir);
-  std::printf("  outputs in %s: vins_result_no_loop.csv trajectory.tum td_bias.csv timing.csv summary.json\n",
+  std::printf("  outputs in %s: vins_result_no_loop.csv trajectory.tum td_bias.csv timing.csv summary.json "
+              "estimator_options.yaml\n",
               run.out_dir.c_str());
   return 0;
 }

@@ -123,6 +123,10 @@ struct EstimatorOptions {
   // td_anchor_sigma, prior_landmarks, marginalize_ended_tracks,
   // onset_td_searches.
   static EstimatorOptions load(const std::string& yaml_path);
+  // Every field as the run uses it, in the YAML load reads (VINS-Mono's and
+  // td_vio's keys under their names, the fields without a key under the
+  // field's name); std::runtime_error naming the path when it cannot be written.
+  void save(const std::string& yaml_path) const;
 };
 
 // Half width of the IMU span around a frame's stamp that the estimator
