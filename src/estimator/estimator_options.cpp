@@ -96,7 +96,13 @@ void EstimatorOptions::save(const std::string& yaml_path) const {
      << still_baseline << "min_still_features" << min_still_features << "pause_velocity_sigmas"
      << pause_velocity_sigmas << "zero_velocity_sigma" << zero_velocity_sigma << "onset_td_search_range"
      << onset_td_search_range << "onset_td_search_step" << onset_td_search_step << "onset_td_decisive_cost"
-     << onset_td_decisive_cost;
+     << onset_td_decisive_cost << "max_acc_bias" << max_acc_bias << "max_gyr_bias" << max_gyr_bias
+     << "max_position_jump" << max_position_jump << "max_rotation_jump_deg" << max_rotation_jump_deg << "max_abs_td"
+     << max_abs_td << "diverged_min_landmarks" << diverged_min_landmarks << "lost_min_tracked" << lost_min_tracked
+     << "lost_max_fitting" << lost_max_fitting << "min_landmark_depth" << min_landmark_depth << "max_landmark_depth"
+     << max_landmark_depth << "min_triangulation_angle_deg" << min_triangulation_angle_deg << "outlier_min_depth"
+     << outlier_min_depth << "outlier_reprojection_px" << outlier_reprojection_px << "reprojection_sigma_px"
+     << reprojection_sigma_px;
 }
 
 }  // namespace td_vio

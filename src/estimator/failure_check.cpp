@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <optional>
 #include <sstream>
 #include <vector>
@@ -19,23 +20,37 @@ using Eigen::Matrix3d;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
 
+namespace {
+std::string fixed1(double v) {
+  std::ostringstream ss;
+  ss << std::fixed << std::setprecision(1) << v;
+  return ss.str();
+}
+std::string shortest(double v) {
+  std::ostringstream ss;
+  ss << v;
+  return ss.str();
+}
+}  // namespace
+
 std::string Estimator::checkFailure(const NavState& before) const {
   const Frame& newest = *window_.back();
   const NavState x = stateOf(newest);
-  if (x.ba.norm() > 2.5) return "accelerometer bias estimate above 2.5 m/s^2";
-  if (x.bg.norm() > 1.0) return "gyroscope bias estimate above 1.0 rad/s";
-  if ((x.p_w_b - before.p_w_b).norm() > 5.0) return "position jumped by more than 5 m in one frame";
-  if (math::logQuat(before.q_w_b.conjugate() * x.q_w_b).norm() > 50.0 * M_PI / 180.0)
-    return "rotation jumped by more than 50 deg in one frame";
+  if (x.ba.norm() > opt_.max_acc_bias) return "accelerometer bias estimate above " + fixed1(opt_.max_acc_bias) + " m/s^2";
+  if (x.bg.norm() > opt_.max_gyr_bias) return "gyroscope bias estimate above " + fixed1(opt_.max_gyr_bias) + " rad/s";
+  if ((x.p_w_b - before.p_w_b).norm() > opt_.max_position_jump)
+    return "position jumped by more than " + shortest(opt_.max_position_jump) + " m in one frame";
+  if (math::logQuat(before.q_w_b.conjugate() * x.q_w_b).norm() > opt_.max_rotation_jump_deg * M_PI / 180.0)
+    return "rotation jumped by more than " + shortest(opt_.max_rotation_jump_deg) + " deg in one frame";
   if (!x.p_w_b.allFinite() || !x.v_w_b.allFinite()) return "state is not finite";
   // Beyond the initialiser's widest offset search (0.8 s): no sensor pair
   // td_vio expects is that far apart; the estimate ran off.
-  if (std::abs(window_.back()->td()) > 1.0) return "time offset estimate beyond 1 s";
+  if (std::abs(window_.back()->td()) > opt_.max_abs_td) return "time offset estimate beyond " + shortest(opt_.max_abs_td) + " s";
   // The estimate left the images behind (a burst of wrong IMU data, a
   // diverging solve): most landmarks stop fitting at once, or none of the
   // newest frame's many tracked features does. Bias and jump checks alone
   // let such a run drift off for metres without a word.
-  if (solve_landmarks_ >= 30 && rejected_landmarks_ > solve_landmarks_ / 2) {
+  if (solve_landmarks_ >= opt_.diverged_min_landmarks && rejected_landmarks_ > solve_landmarks_ / 2) {
     std::ostringstream ss;
     ss << rejected_landmarks_ << " of " << solve_landmarks_ << " landmarks stopped fitting the estimate in one solve";
     return ss.str();
@@ -62,7 +77,8 @@ std::string Estimator::checkFailure(const NavState& before) const {
     fitting += it != landmarks_.end() && it->second.triangulated;
     lost += rejected_ids_.count(id) > 0;
   }
-  if (newest.obs.size() >= 50 && fitting < 5 && 2 * lost >= static_cast<int>(newest.obs.size()) &&
+  if (static_cast<int>(newest.obs.size()) >= opt_.lost_min_tracked && fitting < opt_.lost_max_fitting &&
+      2 * lost >= static_cast<int>(newest.obs.size()) &&
       window_.size() >= static_cast<size_t>(opt_.num_keyframes)) {
     std::ostringstream ss;
     ss << "only " << fitting << " of the newest frame's " << newest.obs.size() << " tracked features fit the estimate";

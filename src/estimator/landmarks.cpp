@@ -58,11 +58,11 @@ void Estimator::triangulate() {
     const Vector3d ray0 = (R_c_w[0].transpose() * Vector3d(list[0].second.x(), list[0].second.y(), 1)).normalized();
     for (size_t i = 0; i < list.size() && ok; ++i) {
       const Vector3d pc = R_c_w[i] * p + t_c_w[i];
-      if (pc.z() < 0.1 || pc.z() > 100.0) ok = false;
+      if (pc.z() < opt_.min_landmark_depth || pc.z() > opt_.max_landmark_depth) ok = false;
       const Vector3d ray = (R_c_w[i].transpose() * Vector3d(list[i].second.x(), list[i].second.y(), 1)).normalized();
       max_angle = std::max(max_angle, std::acos(std::min(1.0, ray.dot(ray0))));
     }
-    if (!ok || max_angle < 1.0 * M_PI / 180.0) continue;
+    if (!ok || max_angle < opt_.min_triangulation_angle_deg * M_PI / 180.0) continue;
     Eigen::Map<Vector3d>{l.p_w_f} = p;
     l.triangulated = true;
   }
@@ -81,7 +81,7 @@ void Estimator::rejectOutliers() {
       auto it = landmarks_.find(id);
       if (it == landmarks_.end() || !it->second.triangulated) continue;
       const Vector3d pc = q_b_c.conjugate() * (s.q_w_b.conjugate() * (Eigen::Map<const Vector3d>(it->second.p_w_f) - s.p_w_b) - p_b_c);
-      if (pc.z() < 0.05) {
+      if (pc.z() < opt_.outlier_min_depth) {
         bad.insert(id);
         continue;
       }
@@ -91,7 +91,7 @@ void Estimator::rejectOutliers() {
     }
   }
   for (const auto& [id, e] : err)
-    if (e.first / e.second > 3.0) bad.insert(id);
+    if (e.first / e.second > opt_.outlier_reprojection_px) bad.insert(id);
   // Counted among the solve's landmarks: the divergence check compares the two.
   rejected_landmarks_ = 0;
   for (int id : bad) rejected_landmarks_ += solve_landmark_ids_.count(id) ? 1 : 0;

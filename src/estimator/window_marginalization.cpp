@@ -112,7 +112,7 @@ std::set<int> Estimator::addEndedTracks(Marginalization* m) {
   Frame* f0 = window_[0].get();
   std::set<int> ended;
   const Frame& newest = *window_.back();
-  const double w = opt_.focal / 1.5;
+  const double w = opt_.focal / opt_.reprojection_sigma_px;
   for (const auto& [id, xy] : f0->obs) {
     if (newest.obs.count(id)) continue;
     auto it = landmarks_.find(id);
@@ -149,7 +149,7 @@ void Estimator::addPriorLandmarkObservations(Marginalization* m, const std::set<
   }
   std::sort(fresh.begin(), fresh.end());
   for (size_t i = 0; i < fresh.size() && held < opt_.prior_landmarks; ++i, ++held) held_in_prior.push_back(fresh[i].second);
-  const double w = opt_.focal / 1.5;
+  const double w = opt_.focal / opt_.reprojection_sigma_px;
   for (int id : held_in_prior)
     m->addFactor(std::make_unique<ReprojectionFactor>(f0->obs.at(id), f0->propagation, w), loss_.get(),
                  {f0->x, extrinsic_, landmarks_.at(id).p_w_f}, {f0->x});

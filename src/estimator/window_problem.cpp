@@ -263,7 +263,7 @@ void Estimator::addPriorAndMotionResiduals(ceres::Problem* problem, SolveLayout*
 }
 
 void Estimator::addReprojectionResiduals(ceres::Problem* problem, double* ext, const std::map<int, double*>& landmark_at) {
-  const double w = opt_.focal / 1.5;
+  const double w = opt_.focal / opt_.reprojection_sigma_px;
   for (const auto& f : window_)
     for (const auto& [id, xy] : f->obs) {
       auto it = landmark_at.find(id);

@@ -69,7 +69,8 @@ TEST(EstimatorOptions, SavedOptionsLoadBackUnchanged) {
   std::stringstream text;
   text << f.rdbuf();
   for (const char* key : {"max_pause_velocity", "pause_velocity_sigmas", "zero_velocity_sigma", "still_baseline",
-                          "min_solve_landmarks", "onset_td_decisive_cost", "focal"})
+                          "min_solve_landmarks", "onset_td_decisive_cost", "focal", "max_acc_bias",
+                          "lost_min_tracked", "outlier_reprojection_px", "reprojection_sigma_px"})
     EXPECT_NE(text.str().find(std::string(key) + ":"), std::string::npos) << key;
 }
 

@@ -69,6 +69,31 @@ struct EstimatorOptions {
   int min_solve_landmarks = 8;
   double max_imu_only_time = 2.0;   // [s]
   double max_imu_only_speed = 1.0;  // [m/s]
+  // Failure: estimates no sensor td_vio expects can produce (VINS-Mono's
+  // failureDetection bounds; the offset beyond the initialiser's widest
+  // search, 0.8 s).
+  double max_acc_bias = 2.5;          // [m/s^2]
+  double max_gyr_bias = 1.0;          // [rad/s]
+  double max_position_jump = 5.0;     // [m] in one frame
+  double max_rotation_jump_deg = 50.0;  // in one frame
+  double max_abs_td = 1.0;            // [s]
+  // Failure: more than half of at least diverged_min_landmarks landmarks
+  // stop fitting in one solve; or, with the window full, fewer than
+  // lost_max_fitting of the newest frame's lost_min_tracked (or more)
+  // tracked features fit while half of them were rejected.
+  int diverged_min_landmarks = 30;
+  int lost_min_tracked = 50;
+  int lost_max_fitting = 5;
+  // Triangulation: depths kept, and the smallest angle between rays.
+  double min_landmark_depth = 0.1;    // [m]
+  double max_landmark_depth = 100.0;  // [m]
+  double min_triangulation_angle_deg = 1.0;
+  // Outliers: a landmark behind (or this near) a camera, or with a mean
+  // reprojection error above outlier_reprojection_px (virtual focal).
+  double outlier_min_depth = 0.05;    // [m]
+  double outlier_reprojection_px = 3.0;
+  // Reprojection residuals weighted by focal / reprojection_sigma_px (VINS-Mono's 1.5 px).
+  double reprojection_sigma_px = 1.5;
   // Prior on the first window's accelerometer bias around the initialiser's
   // (0: none); YAML key acc_bias_prior_sigma.
   double acc_bias_prior_sigma = 0.2;  // [m/s^2]
