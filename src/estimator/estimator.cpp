@@ -112,8 +112,7 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     if (!window_.empty()) {
       f->imu_from_previous = imu_.between(window_.back()->stamp, f->stamp);
       const NavState prev = stateOf(*window_.back());
-      f->pre_from_previous = std::make_shared<Preintegration>(f->imu_from_previous.front(), prev.ba, prev.bg, opt_.noise);
-      for (size_t i = 1; i < f->imu_from_previous.size(); ++i) f->pre_from_previous->push(f->imu_from_previous[i]);
+      f->pre_from_previous = std::make_shared<Preintegration>(f->imu_from_previous, prev.ba, prev.bg, opt_.noise);
     }
     if (!buildCache(f.get())) continue;
     window_.push_back(std::move(f));
@@ -199,8 +198,7 @@ FrameOutcome Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out
   // Predict the new state from the last one through the IMU.
   const NavState xl = stateOf(*last);
   std::vector<ImuSample> readings = imu_.between(last->stamp, t.stamp);
-  auto pre = std::make_shared<Preintegration>(readings.front(), xl.ba, xl.bg, opt_.noise);
-  for (size_t i = 1; i < readings.size(); ++i) pre->push(readings[i]);
+  auto pre = std::make_shared<Preintegration>(readings, xl.ba, xl.bg, opt_.noise);
   const NavState x = predictState(xl, pre->delta(), g_w_);
   auto f = makeFrame(t, x, td);
   f->pre_from_previous = pre;

@@ -171,8 +171,7 @@ void Estimator::dropFrame(size_t index) {
       std::vector<ImuSample> merged = f->imu_from_previous;
       merged.insert(merged.end(), next->imu_from_previous.begin() + 1, next->imu_from_previous.end());
       const NavState prev = stateOf(*window_[index - 1]);
-      auto pre = std::make_shared<Preintegration>(merged.front(), prev.ba, prev.bg, opt_.noise);
-      for (size_t i = 1; i < merged.size(); ++i) pre->push(merged[i]);
+      auto pre = std::make_shared<Preintegration>(merged, prev.ba, prev.bg, opt_.noise);
       next->pre_from_previous = pre;
       next->imu_from_previous = std::move(merged);
     } else {

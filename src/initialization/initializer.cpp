@@ -35,6 +35,23 @@ SfmFrame toSfmFrame(const TrackedFrame& f) {
   return s;
 }
 
+// The aligned window in the gravity-aligned world: bodies at the camera times.
+std::vector<NavState> alignedStates(const std::vector<AlignmentFrame>& af, const AlignmentResult& a,
+                                    const Eigen::Matrix3d& R_w_c0, const Eigen::Vector3d& ba,
+                                    const Eigen::Vector3d& bg, const Eigen::Vector3d& p_b_c) {
+  std::vector<NavState> xc(af.size());
+  for (size_t k = 0; k < af.size(); ++k) {
+    NavState& x = xc[k];
+    const Eigen::Matrix3d R_w_b = R_w_c0 * af[k].R_c0_b;
+    x.q_w_b = Eigen::Quaterniond(R_w_b).normalized();
+    x.p_w_b = R_w_c0 * (a.scale * af[k].p_c0_c - af[k].R_c0_b * p_b_c);
+    x.v_w_b = R_w_b * a.v_b[k];
+    x.ba = ba;
+    x.bg = bg;
+  }
+  return xc;
+}
+
 }  // namespace
 
 InitializerOptions InitializerOptions::load(const std::string& yaml_path) {
@@ -139,6 +156,87 @@ bool Initializer::tryInitialize(InitialState* out, std::string* why_not, Initial
   return ok;
 }
 
+double Initializer::accExcitation() const {
+  const int K = static_cast<int>(window_.size());
+  std::vector<Eigen::Vector3d> means;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int k = 0; k + 1 < K; ++k) {
+    const auto s = imu_.between(window_[k].stamp, window_[k + 1].stamp);
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    for (const auto& x : s) m += x.acc;
+    m /= static_cast<double>(s.size());
+    means.push_back(m);
+    sum += m;
+  }
+  const Eigen::Vector3d mean = sum / static_cast<double>(means.size());
+  double var = 0.0;
+  for (const auto& m : means) var += (m - mean).squaredNorm();
+  return std::sqrt(var / means.size());
+}
+
+void Initializer::setStatesAtImuTimes(const std::vector<NavState>& at_camera_times,
+                                      const std::map<int, Eigen::Vector3d>& p_w_f, InitialState* st) const {
+  const double td = st->td;
+  const int K = static_cast<int>(at_camera_times.size());
+  st->states.resize(K);
+  for (int k = 0; k < K; ++k) {
+    NavState x = at_camera_times[k];
+    // Moved to the IMU times t_k by integrating the IMU backwards over td.
+    if (td != 0.0) {
+      const double tc = st->stamps[k] + td;
+      PropagationCache cache(tc, imu_.around(st->stamps[k] + 0.5 * td, 0.5 * std::abs(td) + 0.01), x.ba, x.bg);
+      const PropagatedState ps = cache.propagate(x, -td, st->g_w);
+      x.p_w_b = ps.p_w_b;
+      x.v_w_b = ps.v_w_b;
+      x.q_w_b = ps.q_w_b.normalized();
+    }
+    st->states[k] = x;
+  }
+  // Origin at body 0 (at t_0), yaw of body 0 zero after the move.
+  const Eigen::Vector3d origin = st->states[0].p_w_b;
+  const double yaw0 = std::atan2(st->states[0].q_w_b.toRotationMatrix()(1, 0),
+                                 st->states[0].q_w_b.toRotationMatrix()(0, 0));
+  const Eigen::Matrix3d R_fix = Eigen::AngleAxisd(-yaw0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (auto& x : st->states) {
+    x.p_w_b = R_fix * (x.p_w_b - origin);
+    x.v_w_b = R_fix * x.v_w_b;
+    x.q_w_b = Eigen::Quaterniond(R_fix * x.q_w_b.toRotationMatrix()).normalized();
+  }
+  for (const auto& kv : p_w_f) st->p_w_f[kv.first] = R_fix * (kv.second - origin);
+}
+
+bool Initializer::searchOffset(const std::vector<double>& stamps, const Eigen::Matrix3d& R_b_c,
+                               InitializerDiagnostics* d, double* td, double* td_sigma, Eigen::Vector3d* bg,
+                               std::string* why_not) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool ok = searchTimeOffset(imu_, stamps, d->sfm.q_c0_c, R_b_c, opt_.td_search, &d->td, why_not);
+  d->ms_td = msSince(t0);
+  // Widened only while the cost still falls towards the edge (10 % below
+  // anything 30 ms or more inside), not for the flat curve of a window
+  // without rotation.
+  if (!ok && d->td.at_edge && d->td.contrast >= 1.1 && opt_.td_search.range < opt_.td_search_max_range) {
+    const double from = opt_.td_search.range;
+    opt_.td_search.range = std::min(2.0 * from, opt_.td_search_max_range);
+    std::ostringstream ss;
+    ss << kInitializerNotice << "time offset beyond the +-" << 1e3 * from << " ms search range (best at "
+       << 1e3 * d->td.td << " ms, its edge): searching +-" << 1e3 * opt_.td_search.range << " ms from now on";
+    *why_not = ss.str();
+    return false;
+  }
+  if (d->td.evaluations == 0) return false;  // the IMU does not cover the search yet
+  if (ok) {
+    *td = d->td.td;
+    *td_sigma = std::max(d->td.sigma, opt_.td_sigma_min);
+    *bg = d->td.bg;
+  } else if (!d->td.at_edge && std::isfinite(d->td.sigma) && d->td.contrast >= opt_.td_weak_contrast) {
+    // A weak minimum is still the best guess; the window refines it.
+    *td = d->td.td;
+    *td_sigma = std::max(d->td.sigma, opt_.td_sigma_weak);
+    *bg = d->td.bg;
+  }
+  return true;
+}
+
 bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDiagnostics* diag) {
   const auto t_start = std::chrono::steady_clock::now();
   InitializerDiagnostics local;
@@ -163,22 +261,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
 
   // IMU excitation (diagnostics only: a weakly excited window starts with an
   // uncertain scale, which the estimator refines; VINS-Mono does not refuse either).
-  {
-    std::vector<Eigen::Vector3d> means;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (int k = 0; k + 1 < K; ++k) {
-      const auto s = imu_.between(window_[k].stamp, window_[k + 1].stamp);
-      Eigen::Vector3d m = Eigen::Vector3d::Zero();
-      for (const auto& x : s) m += x.acc;
-      m /= static_cast<double>(s.size());
-      means.push_back(m);
-      sum += m;
-    }
-    const Eigen::Vector3d mean = sum / static_cast<double>(means.size());
-    double var = 0.0;
-    for (const auto& m : means) var += (m - mean).squaredNorm();
-    d.acc_excitation = std::sqrt(var / means.size());
-  }
+  d.acc_excitation = accExcitation();
 
   // Vision-only SfM (up to scale, in camera 0).
   auto t0 = std::chrono::steady_clock::now();
@@ -215,37 +298,10 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   if (calibrating && !calibrateRotation(opt_.td_initial)) return fail("extrinsic", why);
 
   // Time offset from the rotations (with the gyroscope bias).
-  t0 = std::chrono::steady_clock::now();
   double td = opt_.td_initial;
   double td_sigma = opt_.td_sigma_unobserved;
   Eigen::Vector3d bg = Eigen::Vector3d::Zero();
-  if (opt_.enable_td_search) {
-    const bool ok = searchTimeOffset(imu_, stamps, d.sfm.q_c0_c, R_b_c, opt_.td_search, &d.td, &why);
-    d.ms_td = msSince(t0);
-    // Widened only while the cost still falls towards the edge (10 % below
-    // anything 30 ms or more inside), not for the flat curve of a window
-    // without rotation.
-    if (!ok && d.td.at_edge && d.td.contrast >= 1.1 &&
-        opt_.td_search.range < opt_.td_search_max_range) {
-      const double from = opt_.td_search.range;
-      opt_.td_search.range = std::min(2.0 * from, opt_.td_search_max_range);
-      std::ostringstream ss;
-      ss << kInitializerNotice << "time offset beyond the +-" << 1e3 * from << " ms search range (best at " << 1e3 * d.td.td
-         << " ms, its edge): searching +-" << 1e3 * opt_.td_search.range << " ms from now on";
-      return fail("td", ss.str());
-    }
-    if (d.td.evaluations == 0) return fail("td", why);  // the IMU does not cover the search yet
-    if (ok) {
-      td = d.td.td;
-      td_sigma = std::max(d.td.sigma, opt_.td_sigma_min);
-      bg = d.td.bg;
-    } else if (!d.td.at_edge && std::isfinite(d.td.sigma) && d.td.contrast >= opt_.td_weak_contrast) {
-      // A weak minimum is still the best guess; the window refines it.
-      td = d.td.td;
-      td_sigma = std::max(d.td.sigma, opt_.td_sigma_weak);
-      bg = d.td.bg;
-    }
-  }
+  if (opt_.enable_td_search && !searchOffset(stamps, R_b_c, &d, &td, &td_sigma, &bg, &why)) return fail("td", why);
   d.td_used = td;
   d.td_sigma_used = td_sigma;
   if (calibrating && td != opt_.td_initial && !calibrateRotation(td)) return fail("extrinsic", why);
@@ -261,10 +317,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   std::vector<Preintegration> pre;
   pre.reserve(K - 1);
   for (int k = 0; k + 1 < K; ++k) {
-    const auto s = imu_.between(stamps[k] + td, stamps[k + 1] + td);
-    Preintegration p(s.front(), ba, bg, opt_.noise);
-    for (size_t i = 1; i < s.size(); ++i) p.push(s[i]);
-    pre.push_back(std::move(p));
+    pre.emplace_back(imu_.between(stamps[k] + td, stamps[k + 1] + td), ba, bg, opt_.noise);
   }
   bg += solveGyroBias(af, pre);
   for (auto& p : pre) p.repropagate(ba, bg);
@@ -285,16 +338,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   // World frame: z up, gravity aligned. States at the camera times t_k + td.
   const Eigen::Vector3d g_w(0.0, 0.0, opt_.g_norm);
   const Eigen::Matrix3d R_w_c0 = gravityAlignedRotation(a.g_c0, af[0].R_c0_b);
-  std::vector<NavState> xc(K);
-  for (int k = 0; k < K; ++k) {
-    NavState& x = xc[k];
-    const Eigen::Matrix3d R_w_b = R_w_c0 * af[k].R_c0_b;
-    x.q_w_b = Eigen::Quaterniond(R_w_b).normalized();
-    x.p_w_b = R_w_c0 * (a.scale * af[k].p_c0_c - af[k].R_c0_b * opt_.p_b_c);
-    x.v_w_b = R_w_b * a.v_b[k];
-    x.ba = ba;
-    x.bg = bg;
-  }
+  std::vector<NavState> xc = alignedStates(af, a, R_w_c0, ba, bg, opt_.p_b_c);
   std::map<int, Eigen::Vector3d> p_w_f;
   for (const auto& kv : d.sfm.points) p_w_f[kv.first] = R_w_c0 * (a.scale * kv.second);
   double scale = a.scale;
@@ -336,31 +380,7 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   st.R_b_c = R_b_c;
   st.p_b_c = opt_.p_b_c;
   st.scale = scale;
-  st.states.resize(K);
-  for (int k = 0; k < K; ++k) {
-    NavState x = xc[k];
-    // Moved to the IMU times t_k by integrating the IMU backwards over td.
-    if (td != 0.0) {
-      const double tc = stamps[k] + td;
-      PropagationCache cache(tc, imu_.around(stamps[k] + 0.5 * td, 0.5 * std::abs(td) + 0.01), x.ba, x.bg);
-      const PropagatedState ps = cache.propagate(x, -td, g_w);
-      x.p_w_b = ps.p_w_b;
-      x.v_w_b = ps.v_w_b;
-      x.q_w_b = ps.q_w_b.normalized();
-    }
-    st.states[k] = x;
-  }
-  // Origin at body 0 (at t_0), yaw of body 0 zero after the move.
-  const Eigen::Vector3d origin = st.states[0].p_w_b;
-  const double yaw0 = std::atan2(st.states[0].q_w_b.toRotationMatrix()(1, 0),
-                                 st.states[0].q_w_b.toRotationMatrix()(0, 0));
-  const Eigen::Matrix3d R_fix = Eigen::AngleAxisd(-yaw0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  for (auto& x : st.states) {
-    x.p_w_b = R_fix * (x.p_w_b - origin);
-    x.v_w_b = R_fix * x.v_w_b;
-    x.q_w_b = Eigen::Quaterniond(R_fix * x.q_w_b.toRotationMatrix()).normalized();
-  }
-  for (const auto& kv : p_w_f) st.p_w_f[kv.first] = R_fix * (kv.second - origin);
+  setStatesAtImuTimes(xc, p_w_f, &st);
   d.stage = "done";
   d.ms_total = msSince(t_start);
   if (calibrated) {

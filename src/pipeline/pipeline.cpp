@@ -57,9 +57,7 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
         Vector3d g = Vector3d::Zero();
         for (size_t k = 0; k + 1 < init.states.size(); ++k) {
           if (imu.empty() || imu.front().t > init.stamps[k] || imu.back().t < init.stamps[k + 1]) continue;
-          const std::vector<ImuSample> s = imu.between(init.stamps[k], init.stamps[k + 1]);
-          Preintegration pre(s.front(), Vector3d::Zero(), bg, ImuNoise());
-          for (size_t i = 1; i < s.size(); ++i) pre.push(s[i]);
+          const Preintegration pre(imu.between(init.stamps[k], init.stamps[k + 1]), Vector3d::Zero(), bg, ImuNoise());
           const Eigen::Quaterniond q_ij = init.states[k].q_w_b.conjugate() * init.states[k + 1].q_w_b;
           const Vector3d r = math::logQuat(pre.delta().gamma.conjugate() * q_ij);
           const Eigen::Matrix3d J = pre.delta().J_bias.block<3, 3>(kTheta, 3);

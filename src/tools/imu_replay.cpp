@@ -97,9 +97,7 @@ int main(int argc, char** argv) {
     for (size_t k = 0; k + 1 < gt.size(); ++k) {
       const GroundTruthState &a = gt[k], &b = gt[k + 1];
       if (a.t < buffer.front().t || b.t > buffer.back().t) continue;
-      const std::vector<ImuSample> s = buffer.between(a.t, b.t);
-      Preintegration pre(s.front(), a.x.ba, a.x.bg, config.noise);
-      for (size_t i = 1; i < s.size(); ++i) pre.push(s[i]);
+      const Preintegration pre(buffer.between(a.t, b.t), a.x.ba, a.x.bg, config.noise);
       const Vector15d r = pre.residual(a.x, b.x, g_w);
       const Eigen::Matrix<double, 9, 9> P = pre.covariance().topLeftCorner<9, 9>();
       const double m2 = r.head<9>().dot(P.ldlt().solve(r.head<9>()));

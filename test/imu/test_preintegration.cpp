@@ -215,3 +215,18 @@ TEST(Preintegration, RejectsReadingsGoingBackInTime) {
   EXPECT_THROW(pre.push(ImuSample{1.001, Vector3d(0, 0, 9.81), Vector3d::Zero()}), std::invalid_argument);
   EXPECT_NEAR(pre.dt(), 0.005, 1e-15);  // the bad reading left no trace
 }
+
+TEST(Preintegration, OverReadingsEqualsReadingByReading) {
+  // The constructor from all readings (what the estimator and the
+  // initialiser use) integrates exactly as the first reading plus push.
+  const test_support::SmoothTrajectory traj(13);
+  const Vector3d ba(0.02, -0.01, 0.03), bg(0.001, 0.002, -0.001);
+  const std::vector<ImuSample> s = traj.samples(0.5, 0.75, 200.0, ba, bg);
+  const Preintegration one_by_one = integrate(s, ba, bg);
+  const Preintegration all(s, ba, bg, ImuNoise());
+  EXPECT_EQ(all.delta().alpha, one_by_one.delta().alpha);
+  EXPECT_EQ(all.delta().beta, one_by_one.delta().beta);
+  EXPECT_EQ(all.delta().gamma.coeffs(), one_by_one.delta().gamma.coeffs());
+  EXPECT_EQ(all.covariance(), one_by_one.covariance());
+  EXPECT_THROW(Preintegration(std::vector<ImuSample>(), ba, bg, ImuNoise()), std::invalid_argument);
+}

@@ -15,6 +15,9 @@ class Preintegration {
   // first: the reading at the start time (interpolated at the image time).
   Preintegration(const ImuSample& first, const Eigen::Vector3d& ba, const Eigen::Vector3d& bg,
                  const ImuNoise& noise);
+  // Over all readings, from the first (std::invalid_argument when empty).
+  Preintegration(const std::vector<ImuSample>& readings, const Eigen::Vector3d& ba, const Eigen::Vector3d& bg,
+                 const ImuNoise& noise);
 
   // Adds a reading; its time must not be before the last one (std::invalid_argument).
   void push(const ImuSample& s);

@@ -23,7 +23,9 @@
 
 #include <cmath>
 #include <deque>
+#include <map>
 #include <string>
+#include <vector>
 
 namespace td_vio {
 
@@ -180,6 +182,19 @@ class Initializer {
 
  private:
   bool attempt(InitialState* out, std::string* why_not, InitializerDiagnostics* diag);
+  // The offset search on the SfM rotations (d->sfm): td, its sigma and the
+  // gyroscope bias when it found a minimum (strong or weak; else they stay as
+  // they are). False when the attempt stops: the search range was widened, or
+  // the IMU does not cover the search yet (why_not).
+  bool searchOffset(const std::vector<double>& stamps, const Eigen::Matrix3d& R_b_c, InitializerDiagnostics* d,
+                    double* td, double* td_sigma, Eigen::Vector3d* bg, std::string* why_not);
+  // Spread of the mean specific force between the window's frames [m/s^2].
+  double accExcitation() const;
+  // st's states from the window's bodies at the camera times t_k + td
+  // (st->td, st->stamps, st->g_w set): moved to the IMU times t_k, and with
+  // p_w_f put where body 0 is the origin and has no yaw.
+  void setStatesAtImuTimes(const std::vector<NavState>& at_camera_times, const std::map<int, Eigen::Vector3d>& p_w_f,
+                           InitialState* st) const;
 
   InitializerOptions opt_;
   std::deque<TrackedFrame> window_;
