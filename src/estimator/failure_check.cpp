@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <vector>
@@ -87,32 +88,36 @@ std::string Estimator::checkFailure(const NavState& before) const {
   return "";
 }
 
-Estimator::ViewRecord Estimator::viewRecordOf(const Frame& f) const {
-  return ViewRecord{f.stamp, f.obs, f.propagation->state.q_w_b, stateOf(f)};
-}
-
 void Estimator::recordNewestView() {
-  const double stamp = window_.back()->stamp;
-  recent_views_.push_back(viewRecordOf(*window_.back()));
+  const Frame& f = *window_.back();
+  recent_views_.push_back(ViewRecord{f.stamp, f.obs, f.propagation->state.q_w_b, stateOf(f)});
   // Later frames compare with the newest record still_baseline old or older.
-  while (recent_views_.size() > 1 && recent_views_[1].stamp <= stamp - opt_.still_baseline) recent_views_.pop_front();
+  while (recent_views_.size() > 1 && recent_views_[1].stamp <= f.stamp - opt_.still_baseline) recent_views_.pop_front();
 }
 
 bool Estimator::framePauses(const Frame& n) const {
   // The newest view still_baseline old: a recorded one, else (just after
-  // initialisation) a window frame.
-  std::optional<ViewRecord> r;
+  // initialisation, or without pause_recorded_views) a window frame, read
+  // in place.
+  struct Reference {
+    double stamp;
+    const std::map<int, Eigen::Vector2d>* obs;
+    Quaterniond q_w_b_corrected;
+    NavState state;
+  };
+  std::optional<Reference> r;
   for (auto it = recent_views_.rbegin(); it != recent_views_.rend() && opt_.pause_recorded_views && !r; ++it)
-    if (it->stamp <= n.stamp - opt_.still_baseline) r = *it;
+    if (it->stamp <= n.stamp - opt_.still_baseline) r = Reference{it->stamp, &it->obs, it->q_w_b_corrected, it->state};
   for (auto it = window_.rbegin(); it != window_.rend() && !r; ++it)
-    if ((*it)->stamp <= n.stamp - opt_.still_baseline) r = viewRecordOf(**it);
+    if ((*it)->stamp <= n.stamp - opt_.still_baseline)
+      r = Reference{(*it)->stamp, &(*it)->obs, (*it)->propagation->state.q_w_b, stateOf(**it)};
   if (!r) return false;
   const Quaterniond q_b_c = poseRotation(extrinsic_).normalized();
   const Matrix3d R_n_r = ((n.propagation->state.q_w_b * q_b_c).conjugate() * (r->q_w_b_corrected * q_b_c)).toRotationMatrix();
   std::vector<double> moved;
   for (const auto& [id, xy] : n.obs) {
-    auto o = r->obs.find(id);
-    if (o == r->obs.end()) continue;
+    auto o = r->obs->find(id);
+    if (o == r->obs->end()) continue;
     const Vector3d p = R_n_r * Vector3d(o->second.x(), o->second.y(), 1.0);
     if (p.z() <= 0.0) continue;
     moved.push_back((p.head<2>() / p.z() - xy).norm() * opt_.focal);

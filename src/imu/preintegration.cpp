@@ -18,12 +18,16 @@ Preintegration::Preintegration(const ImuSample& first, const Vector3d& ba, const
   delta_ = ImuDelta::start(first);
 }
 
+namespace {
+const ImuSample& firstReading(const std::vector<ImuSample>& readings) {
+  if (readings.empty()) throw std::invalid_argument("Preintegration: no IMU readings");
+  return readings.front();
+}
+}  // namespace
+
 Preintegration::Preintegration(const std::vector<ImuSample>& readings, const Vector3d& ba, const Vector3d& bg,
                                const ImuNoise& noise)
-    : noise_(noise), ba_(ba), bg_(bg) {
-  if (readings.empty()) throw std::invalid_argument("Preintegration: no IMU readings");
-  samples_.push_back(readings.front());
-  delta_ = ImuDelta::start(readings.front());
+    : Preintegration(firstReading(readings), ba, bg, noise) {
   for (size_t i = 1; i < readings.size(); ++i) push(readings[i]);
 }
 

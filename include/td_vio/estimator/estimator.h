@@ -112,9 +112,9 @@ struct EstimatorOptions {
   double max_pause_velocity = 0.01;   // [m/s]
   double still_baseline = 0.3;        // [s]
   int min_still_features = 10;
-  // The pause check as it should be, off by default until it holds on the
-  // held-out benches (BENCHMARKS.md, "Pauses in a well-tracked scene"); YAML
-  // key pause_recorded_views. Without it the earlier frame is looked for in
+  // A pause check that also holds the pauses of a well-tracked scene, off by
+  // default until it holds on the held-out benches (BENCHMARKS.md, "Pauses
+  // in a well-tracked scene"); YAML key pause_recorded_views. Without it the earlier frame is looked for in
   // the window only, and a pause makes no keyframes, so in a well-tracked
   // scene the window has none 0.3 s old and no pause is ever held. With it:
   // the frame is compared with a record of the frame that was the newest
@@ -318,7 +318,6 @@ class Estimator {
     Eigen::Quaterniond q_w_b_corrected;  // at t + td, when the features were seen
     NavState state;                      // at t
   };
-  ViewRecord viewRecordOf(const Frame& frame) const;
   void recordNewestView();
   std::string checkFailure(const NavState& before) const;
 
