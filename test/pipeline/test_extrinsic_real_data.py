@@ -7,20 +7,17 @@ track as well as the run that holds it.
 Measured (deterministic runs): both end 0.20 deg and 7.9 mm from the
 calibration, ATE 0.012 m against 0.013 m with the calibration held, first
 estimate 2.50 s after the first image in all three."""
-import json
 import os
 import re
-import subprocess
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-from td_vio_eval.runner import find_runner
+from runner_helpers import run_td_vio
 
 REPO = Path(__file__).resolve().parents[2]
-RUNNER = Path(find_runner())
 CONFIG = REPO / "config" / "euroc" / "euroc_config_td.yaml"
 DATA = Path(os.environ.get("TD_VIO_SHARED_DATA", REPO / ".." / "shared" / "data")).resolve() / "euroc_imu_april"
 MATRIX = r"%s: !!opencv-matrix\s*rows: \d+\s*cols: \d+\s*dt: d\s*data: \[[^\]]*\]"
@@ -51,12 +48,8 @@ def perturbed_config(path, mode, rot_deg, trans_m, drop_rotation):
 
 
 def run(config, out):
-    if not RUNNER.exists():
-        pytest.fail("td_vio_run not built (%s): run scripts/setup.sh first" % RUNNER)
-    p = subprocess.run([str(RUNNER), "--config", str(config), "--bag", str(DATA / "april_c0.bag"), "--out", str(out),
-                        "--gt", str(DATA / "gt.tum")], capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stdout + p.stderr
-    return json.loads((out / "summary.json").read_text()), p.stdout
+    summary, p = run_td_vio(config, DATA / "april_c0.bag", out, DATA / "gt.tum")
+    return summary, p.stdout
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,6 @@ when it is exact and 9.4 mm when 3 cm off. Bounds: rotation 0.5 deg and
 first estimate and coverage as the held run's (the goals); translation
 1.2 cm (above the 9.9 mm of those runs) and the ATE ratio 1.9x (25 % above
 the measured)."""
-import json
 import os
 import re
 import subprocess
@@ -25,10 +24,9 @@ import cv2
 import numpy as np
 import pytest
 
-from td_vio_eval.runner import find_runner
+from runner_helpers import run_td_vio
 
 REPO = Path(__file__).resolve().parents[2]
-RUNNER = Path(find_runner())
 SIMULATE = REPO / "scripts" / "td_vio_simulate"
 MATRIX = r"%s: !!opencv-matrix\s*rows: \d+\s*cols: \d+\s*dt: d\s*data: \[[^\]]*\]"
 
@@ -44,12 +42,8 @@ def phone(tmp_path_factory):
 
 
 def run(data, config, out):
-    if not RUNNER.exists():
-        pytest.fail("td_vio_run not built (%s): run scripts/setup.sh first" % RUNNER)
-    p = subprocess.run([str(RUNNER), "--config", str(config), "--bag", str(data / "sim.bag"), "--out", str(out),
-                        "--gt", str(data / "groundtruth.tum")], capture_output=True, text=True, timeout=900)
-    assert p.returncode == 0, p.stdout + p.stderr
-    return json.loads((out / "summary.json").read_text()), p.stdout
+    summary, p = run_td_vio(config, data / "sim.bag", out, data / "groundtruth.tum", timeout=900)
+    return summary, p.stdout
 
 
 def test_phone_yaml_with_unknown_extrinsics_runs_unchanged(phone, tmp_path):

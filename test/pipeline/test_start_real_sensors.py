@@ -8,7 +8,6 @@ measured values. A start in motion that is off (5 % scale, 1 deg tilt, td
 
 The bounds are the measured values (deterministic runs) with the margin given
 by each constant's comment."""
-import json
 import os
 import subprocess
 from pathlib import Path
@@ -18,10 +17,9 @@ import pytest
 import yaml
 
 from td_vio_eval import trajectory_io as tio
-from td_vio_eval.runner import find_runner
+from runner_helpers import run_td_vio
 
 REPO = Path(__file__).resolve().parents[2]
-RUNNER = Path(find_runner())
 SIMULATE = REPO / "scripts" / "td_vio_simulate"
 
 
@@ -34,14 +32,7 @@ def render(root, scenario):
 
 
 def run(data, out, *extra):
-    if not RUNNER.exists():
-        pytest.fail("td_vio_run not built (%s): run scripts/setup.sh first" % RUNNER)
-    p = subprocess.run([str(RUNNER), "--config", str(data / "vins_config.yaml"), "--bag", str(data / "sim.bag"),
-                        "--out", str(out), "--gt", str(data / "groundtruth.tum")] + list(extra),
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stdout + p.stderr
-    with open(out / "summary.json") as f:
-        summary = json.load(f)
+    summary, p = run_td_vio(data / "vins_config.yaml", data / "sim.bag", out, data / "groundtruth.tum", *extra)
     with open(data / "info.yaml") as f:
         info = yaml.safe_load(f)
     print(p.stdout)
