@@ -43,6 +43,8 @@ void Estimator::reset(const std::string& why) {
   landmarks_.clear();
   prior_.reset();
   rejected_ids_.clear();
+  fitted_ids_.clear();
+  fitted_in_solve_ = rejected_fitted_ = 0;
   few_landmarks_since_ = std::numeric_limits<double>::infinity();
   holding_still_ = false;
   onset_searches_left_ = 0;

@@ -51,9 +51,9 @@ std::string Estimator::checkFailure(const NavState& before) const {
   // diverging solve): most landmarks stop fitting at once, or none of the
   // newest frame's many tracked features does. Bias and jump checks alone
   // let such a run drift off for metres without a word.
-  if (solve_landmarks_ >= opt_.diverged_min_landmarks && rejected_landmarks_ > solve_landmarks_ / 2) {
+  if (fitted_in_solve_ >= opt_.diverged_min_landmarks && rejected_fitted_ > fitted_in_solve_ / 2) {
     std::ostringstream ss;
-    ss << rejected_landmarks_ << " of " << solve_landmarks_ << " landmarks stopped fitting the estimate in one solve";
+    ss << rejected_fitted_ << " of " << fitted_in_solve_ << " landmarks stopped fitting the estimate in one solve";
     return ss.str();
   }
   // The images stopped holding the estimate: for a while almost no landmark

@@ -92,9 +92,22 @@ void Estimator::rejectOutliers() {
   }
   for (const auto& [id, e] : err)
     if (e.first / e.second > opt_.outlier_reprojection_px) bad.insert(id);
-  // Counted among the solve's landmarks: the divergence check compares the two.
-  rejected_landmarks_ = 0;
-  for (int id : bad) rejected_landmarks_ += solve_landmark_ids_.count(id) ? 1 : 0;
+  // The divergence check follows the solve's landmarks that fitted the
+  // previous frame's solve. One triangulated for this solve from a poor
+  // estimate (the first motion after a pause, with none in the window) and
+  // rejected by it says the estimate is poor, not that it left the images
+  // behind. (Triangulated landmarks seen in one window frame only are not in
+  // the solve and not counted.)
+  fitted_in_solve_ = rejected_fitted_ = 0;
+  std::set<int> fitted;
+  for (int id : solve_landmark_ids_) {
+    const bool before = fitted_ids_.count(id) > 0;
+    const bool rejected = bad.count(id) > 0;
+    fitted_in_solve_ += before;
+    rejected_fitted_ += before && rejected;
+    if (!rejected) fitted.insert(id);
+  }
+  fitted_ids_ = std::move(fitted);
   rejected_ids_.insert(bad.begin(), bad.end());
   std::set<double*> from_prior;
   for (int id : bad) {

@@ -23,11 +23,12 @@ REPO = Path(__file__).resolve().parents[2]
 SIMULATE = REPO / "scripts" / "td_vio_simulate"
 
 
-def render(root, scenario):
-    out = root / scenario
+def render(root, scenario, seed=0, td=None):
+    out = root / ("%s_s%d" % (scenario, seed))
     env = dict(os.environ, PATH="/usr/bin:/bin:" + os.environ.get("PATH", ""))
+    extra = [] if td is None else ["--td", str(td)]
     subprocess.run(["/usr/bin/python3", str(SIMULATE), "--scenario", str(REPO / "config" / "sim" / (scenario + ".yaml")),
-                    "--seed", "0", "--out", str(out), "--no-asl", "--quiet"], check=True, env=env)
+                    "--seed", str(seed), "--out", str(out), "--no-asl", "--quiet"] + extra, check=True, env=env)
     return out
 
 
@@ -147,6 +148,29 @@ def test_starts_from_rest_and_tracks(benches, tmp_path, bench, bounds):
     td_err = td_errors_after(tmp_path / "run", data, 5.0)
     print("td error after 5 s: RMS %.2f ms, max %.2f ms" % (1e3 * np.sqrt(np.mean(td_err ** 2)), 1e3 * td_err.max()))
     assert 1e3 * np.sqrt(np.mean(td_err ** 2)) < bounds["td_ms"]
+
+
+# handheld_room seed 32 at -57 ms (a case of the tuning set of the start from
+# rest, BENCHMARKS.md): it stands still for 2 s, so when the walk begins the
+# window holds no landmark (nothing had parallax), and 0.55 s later 45 are
+# triangulated at once from an estimate whose td is still 17 ms off (the
+# onset search has had no landmark to choose by). 23 of them fail that first
+# solve, which the divergence check took for "landmarks stopped fitting" and
+# reset (in every run with the start's td moved by up to 0.3 us). Measured without the reset: first estimate 1.44 s
+# before the first motion, coverage 0.981, ATE 0.0434 m (the same to 0.1 mm
+# with the start's td moved by -0.3..+0.3 us), td RMS after 5 s 2.20 ms.
+# Bounds as above.
+FIRST_MOTION_AFTER_REST = dict(delay_s=-1.19, coverage=0.966, ate_m=0.054, td_ms=2.75)
+
+
+def test_first_landmarks_after_a_still_start_are_no_divergence(tmp_path):
+    data = render(tmp_path, "handheld_room", seed=32, td=-0.057)
+    summary, info, _ = run(data, tmp_path / "run")
+    assert_start(summary, info, FIRST_MOTION_AFTER_REST)
+    td_err = td_errors_after(tmp_path / "run", data, 5.0)
+    td_rms = 1e3 * np.sqrt(np.mean(td_err ** 2))
+    print("td error after 5 s: RMS %.2f ms, max %.2f ms" % (td_rms, 1e3 * td_err.max()))
+    assert td_rms < FIRST_MOTION_AFTER_REST["td_ms"]
 
 
 @pytest.mark.parametrize("bench", ["ci_handheld", "ci_real_imu_v1_02_tdp060"])

@@ -356,7 +356,11 @@ class Estimator {
   std::unique_ptr<ceres::Manifold> frame_manifold_fixed_td_;
   std::set<int> solve_landmark_ids_;  // the landmarks of the last solve
   int solve_landmarks_ = 0;           // their number
-  int rejected_landmarks_ = 0;        // of them, rejected by the last rejectOutliers
+  // Landmarks that fitted the previous frame's solve (in it, not rejected),
+  // and of the last solve's: how many had, and how many of those were rejected.
+  std::set<int> fitted_ids_;
+  int fitted_in_solve_ = 0;
+  int rejected_fitted_ = 0;
   std::set<int> rejected_ids_;  // tracks rejected as outliers, while still tracked
   // Since when fewer than min_solve_landmarks landmarks are in the solve while
   // the newest frame tracks three times as many features (infinity: not so).
