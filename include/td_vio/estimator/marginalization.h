@@ -43,6 +43,21 @@ class Marginalization {
     std::vector<double*> blocks;
     std::set<double*> drop;
   };
+  // The blocks of the factors: tangent sizes, which are dropped and kept,
+  // and each one's first row in the normal equations (dropped ones first).
+  struct BlockIndex {
+    std::map<double*, int> size_of;
+    std::vector<double*> dropped, kept;
+    std::set<double*> drop_all;
+    std::map<double*, int> index;
+    int m = 0;  // dropped tangent coordinates
+    int n = 0;  // kept tangent coordinates
+  };
+  BlockIndex indexBlocks() const;
+  // Eliminates the dropped blocks that meet no other dropped block, one by
+  // one, and removes them from H, g and x.
+  void eliminateSeparately(BlockIndex* x, Eigen::MatrixXd* H, Eigen::VectorXd* g) const;
+
   std::vector<Factor> factors_;
   std::vector<double*> kept_;
   std::vector<int> kept_sizes_;
