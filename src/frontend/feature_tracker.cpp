@@ -170,45 +170,35 @@ void FeatureTracker::setMask() {
   keepAll(status);
 }
 
-void FeatureTracker::detect(const cv::Mat& img) {
-  const int wanted = opt_.max_cnt - static_cast<int>(cur_pts_.size());
-  if (wanted <= 0) return;
+std::vector<cv::Rect> FeatureTracker::scoreFreeTiles(const cv::Mat& img) {
   // Shi-Tomasi as cv::goodFeaturesToTrack (quality 0.01, 3x3 block, min_dist
   // among the new corners), but the eigenvalues are computed only in tiles the
   // mask leaves free: with ~150 tracks and min_dist 30 most of the image is
   // masked, and the full-image pass was the tracker's largest cost.
-  const int W = img.cols, H = img.rows, T = 32;
+  const int W = img.cols, H = img.rows;
   if (eig_.size() != img.size()) eig_.create(img.size(), CV_32F);
   eig_.setTo(0);
   std::vector<cv::Rect> tiles;
-  for (int y = 0; y < H; y += T)
-    for (int x = 0; x < W; x += T) {
-      const cv::Rect r(x, y, std::min(T, W - x), std::min(T, H - y));
+  for (int y = 0; y < H; y += kDetectTile)
+    for (int x = 0; x < W; x += kDetectTile) {
+      const cv::Rect r(x, y, std::min(kDetectTile, W - x), std::min(kDetectTile, H - y));
       if (cv::countNonZero(mask_(r)) == 0) continue;
       cv::Mat out = eig_(r);
       // On a sub-image OpenCV reads the neighbouring pixels, so values equal the full-image pass.
       cv::cornerMinEigenVal(img(r), out, 3);
       tiles.push_back(r);
     }
-  if (tiles.empty()) return;
-  double max_eig = 0.0;
-  for (const cv::Rect& r : tiles) {
-    double m;
-    cv::minMaxLoc(eig_(r), nullptr, &m, nullptr, nullptr, mask_(r));
-    max_eig = std::max(max_eig, m);
-  }
-  const float threshold = static_cast<float>(0.01 * max_eig);
-  if (!(threshold > 0.0f)) return;
+  return tiles;
+}
 
-  struct Candidate {
-    float score;
-    int x, y;
-  };
+std::vector<FeatureTracker::Corner> FeatureTracker::cornerCandidates(const std::vector<cv::Rect>& tiles,
+                                                                     float threshold) const {
+  const int W = eig_.cols, H = eig_.rows;
   // A tile (32 px, about min_dist) can hold only a few features at min_dist
   // apart, so its best 8 local maxima are all the global selection can use;
   // this keeps the sort small on noisy, contrast-equalised images.
   constexpr size_t kPerTile = 8;
-  std::vector<Candidate> candidates, in_tile;
+  std::vector<Corner> candidates, in_tile;
   for (const cv::Rect& r : tiles) {
     in_tile.clear();
     for (int y = std::max(r.y, 1); y < std::min(r.y + r.height, H - 1); ++y) {
@@ -226,23 +216,26 @@ void FeatureTracker::detect(const cv::Mat& img) {
         in_tile.push_back({v, x, y});
       }
     }
-    const auto by_score = [](const Candidate& a, const Candidate& b) { return a.score > b.score; };
+    const auto by_score = [](const Corner& a, const Corner& b) { return a.score > b.score; };
     if (in_tile.size() > kPerTile) {
       std::partial_sort(in_tile.begin(), in_tile.begin() + kPerTile, in_tile.end(), by_score);
       in_tile.resize(kPerTile);
     }
     candidates.insert(candidates.end(), in_tile.begin(), in_tile.end());
   }
-  std::sort(candidates.begin(), candidates.end(),
-            [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+  std::sort(candidates.begin(), candidates.end(), [](const Corner& a, const Corner& b) { return a.score > b.score; });
+  return candidates;
+}
 
+void FeatureTracker::addSpacedCorners(const std::vector<Corner>& candidates, int wanted) {
   // Greedy minimum distance on a grid of min_dist cells.
+  const int W = eig_.cols, H = eig_.rows;
   const int cell = std::max(1, opt_.min_dist);
   const int gw = (W + cell - 1) / cell, gh = (H + cell - 1) / cell;
   std::vector<std::vector<cv::Point2f>> grid(static_cast<size_t>(gw) * gh);
   const float min_d2 = static_cast<float>(opt_.min_dist) * opt_.min_dist;
   int added = 0;
-  for (const Candidate& c : candidates) {
+  for (const Corner& c : candidates) {
     const int gx = c.x / cell, gy = c.y / cell;
     bool ok = true;
     for (int yy = std::max(0, gy - 1); ok && yy <= std::min(gh - 1, gy + 1); ++yy)
@@ -266,7 +259,23 @@ void FeatureTracker::detect(const cv::Mat& img) {
   }
 }
 
-TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
+void FeatureTracker::detect(const cv::Mat& img) {
+  const int wanted = opt_.max_cnt - static_cast<int>(cur_pts_.size());
+  if (wanted <= 0) return;
+  const std::vector<cv::Rect> tiles = scoreFreeTiles(img);
+  if (tiles.empty()) return;
+  double max_eig = 0.0;
+  for (const cv::Rect& r : tiles) {
+    double m;
+    cv::minMaxLoc(eig_(r), nullptr, &m, nullptr, nullptr, mask_(r));
+    max_eig = std::max(max_eig, m);
+  }
+  const float threshold = static_cast<float>(0.01 * max_eig);
+  if (!(threshold > 0.0f)) return;
+  addSpacedCorners(cornerCandidates(tiles, threshold), wanted);
+}
+
+void FeatureTracker::checkImage(const cv::Mat& image, double stamp) const {
   const int W = camera_->width(), H = camera_->height();
   if (image.empty()) throw ImageError("image is empty");
   if (image.type() != CV_8UC1)
@@ -278,7 +287,52 @@ TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
   }
   if (!std::isfinite(stamp)) throw ImageError("image stamp is not finite");
   if (has_prev_ && stamp == prev_stamp_) throw ImageError("image stamp repeats the previous one");
+}
 
+void FeatureTracker::followTracks(const std::vector<cv::Mat>& pyramid) {
+  const int W = camera_->width(), H = camera_->height();
+  const cv::Size window(opt_.klt_window, opt_.klt_window);
+  cur_pts_.clear();
+  if (!prev_pts_.empty()) {
+    std::vector<unsigned char> status;
+    std::vector<float> err;
+    cv::calcOpticalFlowPyrLK(prev_pyramid_, pyramid, prev_pts_, cur_pts_, status, err, window,
+                             opt_.klt_levels);
+    for (size_t i = 0; i < cur_pts_.size(); ++i) {
+      const cv::Point2f& p = cur_pts_[i];
+      if (!(p.x >= kBorder && p.x < W - kBorder && p.y >= kBorder && p.y < H - kBorder)) status[i] = 0;
+    }
+    keepAll(status);
+  }
+  for (int& n : track_cnt_) ++n;
+}
+
+void FeatureTracker::fillObservations(double stamp, TrackedFrame* out) {
+  const double dt = has_prev_ ? stamp - prev_stamp_ : 0.0;
+  std::vector<unsigned char> liftable(cur_pts_.size(), 1);
+  std::vector<Eigen::Vector2d> xy(cur_pts_.size());
+  for (size_t i = 0; i < cur_pts_.size(); ++i)
+    if (!camera_->lift(Eigen::Vector2d(cur_pts_[i].x, cur_pts_[i].y), &xy[i])) liftable[i] = 0;
+  keepAll(liftable);
+  keep(&xy, liftable);
+
+  const size_t n = cur_pts_.size();
+  out->ids = ids_;
+  out->track_len = track_cnt_;
+  out->xy = xy;
+  out->uv.resize(n);
+  out->velocity.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    out->uv[i] = Eigen::Vector2d(cur_pts_[i].x, cur_pts_[i].y);
+    const Eigen::Vector2d& before = prev_xy_by_slot_[i];
+    out->velocity[i] = (dt > 0.0 && before.allFinite()) ? Eigen::Vector2d((xy[i] - before) / dt)
+                                                         : Eigen::Vector2d::Zero();
+  }
+  prev_xy_by_slot_ = std::move(xy);
+}
+
+TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
+  checkImage(image, stamp);
   TrackedFrame out;
   out.stamp = stamp;
   if (has_prev_ && (stamp - prev_stamp_ > opt_.max_gap || stamp < prev_stamp_)) {
@@ -310,23 +364,10 @@ TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
 
   // The pyramid of this image is kept for the next call, so each image's
   // pyramid is built once.
-  const cv::Size window(opt_.klt_window, opt_.klt_window);
   std::vector<cv::Mat> pyramid;
-  cv::buildOpticalFlowPyramid(img, pyramid, window, opt_.klt_levels);
+  cv::buildOpticalFlowPyramid(img, pyramid, cv::Size(opt_.klt_window, opt_.klt_window), opt_.klt_levels);
   lap(&times_.pyramid);
-  cur_pts_.clear();
-  if (!prev_pts_.empty()) {
-    std::vector<unsigned char> status;
-    std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(prev_pyramid_, pyramid, prev_pts_, cur_pts_, status, err, window,
-                             opt_.klt_levels);
-    for (size_t i = 0; i < cur_pts_.size(); ++i) {
-      const cv::Point2f& p = cur_pts_[i];
-      if (!(p.x >= kBorder && p.x < W - kBorder && p.y >= kBorder && p.y < H - kBorder)) status[i] = 0;
-    }
-    keepAll(status);
-  }
-  for (int& n : track_cnt_) ++n;
+  followTracks(pyramid);
   lap(&times_.klt);
 
   if (out.publish) {
@@ -338,32 +379,12 @@ TrackedFrame FeatureTracker::track(const cv::Mat& image, double stamp) {
     lap(&times_.detect);
   }
 
-  const double dt = has_prev_ ? stamp - prev_stamp_ : 0.0;
-  std::vector<unsigned char> liftable(cur_pts_.size(), 1);
-  std::vector<Eigen::Vector2d> xy(cur_pts_.size());
-  for (size_t i = 0; i < cur_pts_.size(); ++i)
-    if (!camera_->lift(Eigen::Vector2d(cur_pts_[i].x, cur_pts_[i].y), &xy[i])) liftable[i] = 0;
-  keepAll(liftable);
-  keep(&xy, liftable);
-
+  fillObservations(stamp, &out);
   lap(&times_.lift);
-  const size_t n = cur_pts_.size();
-  out.ids = ids_;
-  out.track_len = track_cnt_;
-  out.xy = xy;
-  out.uv.resize(n);
-  out.velocity.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    out.uv[i] = Eigen::Vector2d(cur_pts_[i].x, cur_pts_[i].y);
-    const Eigen::Vector2d& before = prev_xy_by_slot_[i];
-    out.velocity[i] = (dt > 0.0 && before.allFinite()) ? Eigen::Vector2d((xy[i] - before) / dt)
-                                                        : Eigen::Vector2d::Zero();
-  }
 
   prev_pyramid_ = std::move(pyramid);
   cur_img_ = image;
   prev_pts_ = cur_pts_;
-  prev_xy_by_slot_ = xy;
   prev_stamp_ = stamp;
   has_prev_ = true;
   return out;

@@ -85,6 +85,22 @@ class FeatureTracker {
   void rejectWithF();
   void setMask();
   void detect(const cv::Mat& img);
+  // detect()'s steps: Shi-Tomasi scores in the tiles the mask leaves free
+  // (eig_), their local maxima above the threshold (best first), and those
+  // at least min_dist apart as new tracks.
+  struct Corner {
+    float score;
+    int x, y;
+  };
+  static constexpr int kDetectTile = 32;  // [px]
+  std::vector<cv::Rect> scoreFreeTiles(const cv::Mat& img);
+  std::vector<Corner> cornerCandidates(const std::vector<cv::Rect>& tiles, float threshold) const;
+  void addSpacedCorners(const std::vector<Corner>& candidates, int wanted);
+  // track()'s steps: the input check (ImageError), KLT from the previous
+  // pyramid, and the lifted observations with their velocities.
+  void checkImage(const cv::Mat& image, double stamp) const;
+  void followTracks(const std::vector<cv::Mat>& pyramid);
+  void fillObservations(double stamp, TrackedFrame* out);
   template <typename T>
   void keep(std::vector<T>* v, const std::vector<unsigned char>& status);
   void keepAll(const std::vector<unsigned char>& status);
