@@ -52,6 +52,168 @@ std::vector<NavState> alignedStates(const std::vector<AlignmentFrame>& af, const
   return xc;
 }
 
+// Why the window cannot be tried yet ("" when it can), with the check that
+// stopped it in *stage.
+std::string notReadyReason(const std::deque<TrackedFrame>& window, const ImuBuffer& imu,
+                           const InitializerOptions& opt, std::string* stage) {
+  const int K = static_cast<int>(window.size());
+  if (K < opt.window_size) {
+    *stage = "window";
+    std::ostringstream ss;
+    ss << "collecting frames (" << K << "/" << opt.window_size << ")";
+    return ss.str();
+  }
+  const double margin = opt.imuSpanForAttempt();
+  if (imu.empty() || imu.front().t > window.front().stamp - margin || imu.back().t < window.back().stamp + margin) {
+    *stage = "imu";
+    return "waiting for IMU to cover the window (+- the time-offset search range)";
+  }
+  return "";
+}
+
+// Vision-only SfM of the window (up to scale, in camera 0) into d->sfm, with
+// the frames and stamps it was run on.
+bool windowSfm(const std::deque<TrackedFrame>& window, const SfmOptions& opt, InitializerDiagnostics* d,
+               std::vector<SfmFrame>* frames, std::vector<double>* stamps, std::string* why_not) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const auto& f : window) frames->push_back(toSfmFrame(f)), stamps->push_back(f.stamp);
+  const bool ok = solveSfm(*frames, opt, &d->sfm, why_not);
+  d->ms_sfm = msSince(t0);
+  return ok;
+}
+
+// Adds the frame pairs of this window not yet collected (each interval once)
+// and forgets those older than span before its newest frame.
+void collectRotationPairs(const std::vector<double>& stamps, const std::vector<Eigen::Quaterniond>& q_c0_c,
+                          double span, std::deque<CameraRotationPair>* rotation_pairs) {
+  for (const CameraRotationPair& p : consecutiveRotationPairs(stamps, q_c0_c))
+    if (rotation_pairs->empty() || p.t0 >= rotation_pairs->back().t1 - 1e-9) rotation_pairs->push_back(p);
+  while (rotation_pairs->front().t0 < stamps.back() - span) rotation_pairs->pop_front();
+}
+
+// The rotation calibration on the collected frame pairs at the offset at_td
+// into d->extrinsic; true when the pairs determine the rotation.
+bool calibrateOnPairs(const ImuBuffer& imu, const std::deque<CameraRotationPair>& rotation_pairs, double at_td,
+                      const ExtrinsicRotationOptions& opt, InitializerDiagnostics* d, std::string* why_not) {
+  const auto t = std::chrono::steady_clock::now();
+  const std::vector<CameraRotationPair> pairs(rotation_pairs.begin(), rotation_pairs.end());
+  const bool calibrated = calibrateExtrinsicRotation(imu, pairs, at_td, opt, &d->extrinsic, why_not);
+  d->ms_extrinsic += msSince(t);
+  return calibrated;
+}
+
+// The SfM body orientations (camera rotations through R_b_c) and camera positions.
+std::vector<AlignmentFrame> alignmentFrames(const SfmResult& sfm, const Eigen::Matrix3d& R_b_c) {
+  const int K = static_cast<int>(sfm.q_c0_c.size());
+  std::vector<AlignmentFrame> af(K);
+  for (int k = 0; k < K; ++k) {
+    af[k].R_c0_b = sfm.q_c0_c[k].toRotationMatrix() * R_b_c.transpose();
+    af[k].p_c0_c = sfm.p_c0_c[k];
+  }
+  return af;
+}
+
+// Preintegration between the camera times t_k + td.
+std::vector<Preintegration> preintegrateWindow(const ImuBuffer& imu, const std::vector<double>& stamps, double td,
+                                               const Eigen::Vector3d& ba, const Eigen::Vector3d& bg,
+                                               const ImuNoise& noise) {
+  const int K = static_cast<int>(stamps.size());
+  std::vector<Preintegration> pre;
+  pre.reserve(K - 1);
+  for (int k = 0; k + 1 < K; ++k) {
+    pre.emplace_back(imu.between(stamps[k] + td, stamps[k + 1] + td), ba, bg, noise);
+  }
+  return pre;
+}
+
+AlignmentOptions alignmentOptions(const InitializerOptions& opt) {
+  AlignmentOptions ao;
+  ao.covariance_weighting = opt.enable_covariance_weighting;
+  ao.model_visual_noise = opt.model_visual_noise;
+  ao.estimate_acc_bias = opt.estimate_acc_bias;
+  ao.g_norm = opt.g_norm;
+  return ao;
+}
+
+// Preintegration between the camera times t_k + td, gyroscope bias (added to
+// *bg, the preintegrations relinearised at it), alignment into d->alignment.
+bool alignWindow(const ImuBuffer& imu, const std::vector<double>& stamps, double td, const Eigen::Matrix3d& R_b_c,
+                 const InitializerOptions& opt, InitializerDiagnostics* d, Eigen::Vector3d* bg,
+                 std::vector<AlignmentFrame>* af, std::vector<Preintegration>* pre, std::string* why_not) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::Vector3d ba = Eigen::Vector3d::Zero();
+  *af = alignmentFrames(d->sfm, R_b_c);
+  *pre = preintegrateWindow(imu, stamps, td, ba, *bg, opt.noise);
+  *bg += solveGyroBias(*af, *pre);
+  for (auto& p : *pre) p.repropagate(ba, *bg);
+  const bool ok = alignVisualInertial(*af, *pre, opt.p_b_c, alignmentOptions(opt), &d->alignment, why_not);
+  d->ms_align = msSince(t0);
+  return ok;
+}
+
+// The aligned window in the gravity-aligned world (z up): the bodies at the
+// camera times and the landmarks p_c0_f of the SfM, metric.
+void worldWindow(const std::vector<AlignmentFrame>& af, const AlignmentResult& a,
+                 const std::map<int, Eigen::Vector3d>& p_c0_f, const Eigen::Vector3d& bg, const Eigen::Vector3d& p_b_c,
+                 std::vector<NavState>* xc, std::map<int, Eigen::Vector3d>* p_w_f) {
+  const Eigen::Matrix3d R_w_c0 = gravityAlignedRotation(a.g_c0, af[0].R_c0_b);
+  *xc = alignedStates(af, a, R_w_c0, a.ba, bg, p_b_c);
+  for (const auto& kv : p_c0_f) (*p_w_f)[kv.first] = R_w_c0 * (a.scale * kv.second);
+}
+
+// The visual-inertial refinement of the aligned window: *xc, *p_w_f and
+// *scale become the refined ones when they fit the images. False (with the
+// reason) when even the refined window is off the images.
+bool refineAlignedWindow(const InitializerOptions& opt, const std::vector<SfmFrame>& frames,
+                         std::vector<Preintegration> pre, const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& g_w,
+                         double td, InitializerDiagnostics* d, std::vector<NavState>* xc,
+                         std::map<int, Eigen::Vector3d>* p_w_f, double* scale, std::string* why_not) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::shared_ptr<const Preintegration>> shared;
+  shared.reserve(pre.size());
+  for (auto& p : pre) shared.push_back(std::make_shared<const Preintegration>(std::move(p)));
+  const double len0 = windowLength(*xc);
+  std::vector<NavState> refined = *xc;
+  std::map<int, Eigen::Vector3d> refined_points = *p_w_f;
+  const bool ok = refineVisualInertial(&refined, &refined_points, frames, shared, R_b_c, opt.p_b_c, g_w,
+                                       opt.refinement, &d->refinement, why_not);
+  d->ms_refine = msSince(t0);
+  // A refinement that fails or leaves the window off the images started too
+  // far away: the aligned window (what VINS-Mono hands over) goes on, and
+  // the estimator refines it with the next frames.
+  if (ok && d->refinement.rms_px > opt.max_window_rms_px) {
+    std::ostringstream ss;
+    ss.precision(3);
+    ss << "the aligned window does not fit the images: reprojection RMS " << d->refinement.rms_px
+       << " px after the refinement (max " << opt.max_window_rms_px << "); offset " << td * 1e3 << " ms";
+    *why_not = ss.str();
+    return false;
+  }
+  d->refinement_used = ok && d->refinement.rms_px <= opt.max_refined_rms_px;
+  if (d->refinement_used) {
+    *xc = std::move(refined);
+    *p_w_f = std::move(refined_points);
+    if (len0 > 0.0) *scale *= windowLength(*xc) / len0;
+  }
+  return true;
+}
+
+// What the window hands over besides its states and landmarks
+// (Initializer::setStatesAtImuTimes adds those).
+InitialState windowInitialState(double td, double td_sigma, const std::vector<double>& stamps,
+                                const Eigen::Vector3d& g_w, const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c,
+                                double scale) {
+  InitialState st;
+  st.td = td;
+  st.td_sigma = td_sigma;
+  st.stamps = stamps;
+  st.g_w = g_w;
+  st.R_b_c = R_b_c;
+  st.p_b_c = p_b_c;
+  st.scale = scale;
+  return st;
+}
+
 }  // namespace
 
 InitializerOptions InitializerOptions::load(const std::string& yaml_path) {
@@ -248,30 +410,19 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
     if (why_not) *why_not = s;
     return false;
   };
-  const int K = static_cast<int>(window_.size());
-  if (K < opt_.window_size) {
-    std::ostringstream ss;
-    ss << "collecting frames (" << K << "/" << opt_.window_size << ")";
-    return fail("window", ss.str());
-  }
-  const double margin = opt_.imuSpanForAttempt();
-  if (imu_.empty() || imu_.front().t > window_.front().stamp - margin ||
-      imu_.back().t < window_.back().stamp + margin)
-    return fail("imu", "waiting for IMU to cover the window (+- the time-offset search range)");
+  std::string stage;
+  const std::string not_ready = notReadyReason(window_, imu_, opt_, &stage);
+  if (!not_ready.empty()) return fail(stage, not_ready);
 
   // IMU excitation (diagnostics only: a weakly excited window starts with an
   // uncertain scale, which the estimator refines; VINS-Mono does not refuse either).
   d.acc_excitation = accExcitation();
 
   // Vision-only SfM (up to scale, in camera 0).
-  auto t0 = std::chrono::steady_clock::now();
   std::vector<SfmFrame> frames;
   std::vector<double> stamps;
-  for (const auto& f : window_) frames.push_back(toSfmFrame(f)), stamps.push_back(f.stamp);
   std::string why;
-  const bool sfm_ok = solveSfm(frames, opt_.sfm, &d.sfm, &why);
-  d.ms_sfm = msSince(t0);
-  if (!sfm_ok) return fail("sfm", "SfM: " + why);
+  if (!windowSfm(window_, opt_.sfm, &d, &frames, &stamps, &why)) return fail("sfm", "SfM: " + why);
 
   // estimate_extrinsic 1 and 2: the camera-IMU rotation from the frame pairs
   // of this and the earlier windows (each interval once), at the YAML's td,
@@ -280,17 +431,10 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   Eigen::Matrix3d R_b_c = R_b_c_;
   const bool calibrating = opt_.estimate_extrinsic != 0 && !R_b_c_calibrated_;
   bool calibrated = false;
-  if (calibrating) {
-    for (const CameraRotationPair& p : consecutiveRotationPairs(stamps, d.sfm.q_c0_c))
-      if (rotation_pairs_.empty() || p.t0 >= rotation_pairs_.back().t1 - 1e-9) rotation_pairs_.push_back(p);
-    while (rotation_pairs_.front().t0 < stamps.back() - opt_.extrinsic_rotation_span) rotation_pairs_.pop_front();
-  }
+  if (calibrating) collectRotationPairs(stamps, d.sfm.q_c0_c, opt_.extrinsic_rotation_span, &rotation_pairs_);
   auto calibrateRotation = [&](double at_td) {
-    const auto t = std::chrono::steady_clock::now();
-    const std::vector<CameraRotationPair> pairs(rotation_pairs_.begin(), rotation_pairs_.end());
     std::string why_rotation;
-    calibrated = calibrateExtrinsicRotation(imu_, pairs, at_td, opt_.extrinsic_rotation, &d.extrinsic, &why_rotation);
-    d.ms_extrinsic += msSince(t);
+    calibrated = calibrateOnPairs(imu_, rotation_pairs_, at_td, opt_.extrinsic_rotation, &d, &why_rotation);
     R_b_c = calibrated ? d.extrinsic.R_b_c : R_b_c_;
     if (!calibrated && !R_b_c_known_) why = why_rotation;
     return calibrated || R_b_c_known_;
@@ -307,79 +451,21 @@ bool Initializer::attempt(InitialState* out, std::string* why_not, InitializerDi
   if (calibrating && td != opt_.td_initial && !calibrateRotation(td)) return fail("extrinsic", why);
 
   // Preintegration between the camera times t_k + td, gyroscope bias, alignment.
-  t0 = std::chrono::steady_clock::now();
-  Eigen::Vector3d ba = Eigen::Vector3d::Zero();
-  std::vector<AlignmentFrame> af(K);
-  for (int k = 0; k < K; ++k) {
-    af[k].R_c0_b = d.sfm.q_c0_c[k].toRotationMatrix() * R_b_c.transpose();
-    af[k].p_c0_c = d.sfm.p_c0_c[k];
-  }
+  std::vector<AlignmentFrame> af;
   std::vector<Preintegration> pre;
-  pre.reserve(K - 1);
-  for (int k = 0; k + 1 < K; ++k) {
-    pre.emplace_back(imu_.between(stamps[k] + td, stamps[k + 1] + td), ba, bg, opt_.noise);
-  }
-  bg += solveGyroBias(af, pre);
-  for (auto& p : pre) p.repropagate(ba, bg);
-  AlignmentOptions ao;
-  ao.covariance_weighting = opt_.enable_covariance_weighting;
-  ao.model_visual_noise = opt_.model_visual_noise;
-  ao.estimate_acc_bias = opt_.estimate_acc_bias;
-  ao.g_norm = opt_.g_norm;
-  const bool align_ok = alignVisualInertial(af, pre, opt_.p_b_c, ao, &d.alignment, &why);
-  if (!align_ok) {
-    d.ms_align = msSince(t0);
-    return fail("alignment", why);
-  }
-  const AlignmentResult& a = d.alignment;
-  ba = a.ba;
-  d.ms_align = msSince(t0);
+  if (!alignWindow(imu_, stamps, td, R_b_c, opt_, &d, &bg, &af, &pre, &why)) return fail("alignment", why);
 
   // World frame: z up, gravity aligned. States at the camera times t_k + td.
   const Eigen::Vector3d g_w(0.0, 0.0, opt_.g_norm);
-  const Eigen::Matrix3d R_w_c0 = gravityAlignedRotation(a.g_c0, af[0].R_c0_b);
-  std::vector<NavState> xc = alignedStates(af, a, R_w_c0, ba, bg, opt_.p_b_c);
+  std::vector<NavState> xc;
   std::map<int, Eigen::Vector3d> p_w_f;
-  for (const auto& kv : d.sfm.points) p_w_f[kv.first] = R_w_c0 * (a.scale * kv.second);
-  double scale = a.scale;
+  worldWindow(af, d.alignment, d.sfm.points, bg, opt_.p_b_c, &xc, &p_w_f);
+  double scale = d.alignment.scale;
+  if (opt_.enable_refinement &&
+      !refineAlignedWindow(opt_, frames, std::move(pre), R_b_c, g_w, td, &d, &xc, &p_w_f, &scale, &why))
+    return fail("refinement", why);
 
-  if (opt_.enable_refinement) {
-    t0 = std::chrono::steady_clock::now();
-    std::vector<std::shared_ptr<const Preintegration>> shared;
-    shared.reserve(pre.size());
-    for (auto& p : pre) shared.push_back(std::make_shared<const Preintegration>(std::move(p)));
-    const double len0 = windowLength(xc);
-    std::vector<NavState> refined = xc;
-    std::map<int, Eigen::Vector3d> refined_points = p_w_f;
-    const bool ok = refineVisualInertial(&refined, &refined_points, frames, shared, R_b_c, opt_.p_b_c, g_w,
-                                         opt_.refinement, &d.refinement, &why);
-    d.ms_refine = msSince(t0);
-    // A refinement that fails or leaves the window off the images started too
-    // far away: the aligned window (what VINS-Mono hands over) goes on, and
-    // the estimator refines it with the next frames.
-    if (ok && d.refinement.rms_px > opt_.max_window_rms_px) {
-      std::ostringstream ss;
-      ss.precision(3);
-      ss << "the aligned window does not fit the images: reprojection RMS " << d.refinement.rms_px
-         << " px after the refinement (max " << opt_.max_window_rms_px << "); offset " << td * 1e3 << " ms";
-      return fail("refinement", ss.str());
-    }
-    d.refinement_used = ok && d.refinement.rms_px <= opt_.max_refined_rms_px;
-    if (d.refinement_used) {
-      xc = std::move(refined);
-      p_w_f = std::move(refined_points);
-      if (len0 > 0.0) scale *= windowLength(xc) / len0;
-    }
-  }
-
-  InitialState st;
-  st.td = td;
-  st.td_sigma = td_sigma;
-  st.stamps = stamps;
-  st.g_w = g_w;
-  st.R_b_c = R_b_c;
-  st.p_b_c = opt_.p_b_c;
-  st.scale = scale;
+  InitialState st = windowInitialState(td, td_sigma, stamps, g_w, R_b_c, opt_.p_b_c, scale);
   setStatesAtImuTimes(xc, p_w_f, &st);
   d.stage = "done";
   d.ms_total = msSince(t_start);

@@ -127,6 +127,249 @@ struct ReprojectionCost {
   double f_;
 };
 
+// The initial pair: the oldest frame l with enough parallax and
+// correspondences to the newest (r), and the pose of r relative to l
+// (x_r = R_rl x_l + t_rl); -1 with the reason when none qualifies.
+int initialPair(const std::vector<SfmFrame>& frames, const SfmOptions& opt, Eigen::Matrix3d* R_rl,
+                Eigen::Vector3d* t_rl, std::string* why_not) {
+  const int r = static_cast<int>(frames.size()) - 1;
+  int l = -1;
+  double best_parallax = 0.0;
+  int best_common = 0;
+  int pair_inliers = 0;
+  for (int i = 0; i < r; ++i) {
+    double par;
+    int common;
+    pairParallax(frames[i], frames[r], opt.focal, &par, &common);
+    best_parallax = std::max(best_parallax, common >= opt.min_correspondences ? par : 0.0);
+    best_common = std::max(best_common, common);
+    if (common < opt.min_correspondences || par < opt.min_parallax_px) continue;
+    std::map<int, Eigen::Vector2d> in_i;
+    for (size_t j = 0; j < frames[i].ids.size(); ++j) in_i[frames[i].ids[j]] = frames[i].xy[j];
+    std::vector<cv::Point2d> pa, pb;
+    for (size_t j = 0; j < frames[r].ids.size(); ++j) {
+      auto it = in_i.find(frames[r].ids[j]);
+      if (it == in_i.end()) continue;
+      pa.emplace_back(it->second.x(), it->second.y());
+      pb.emplace_back(frames[r].xy[j].x(), frames[r].xy[j].y());
+    }
+    cv::Mat mask;
+    const cv::Mat E = cv::findEssentialMat(pa, pb, 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999,
+                                           opt.ransac_threshold_px / opt.focal, mask);
+    if (E.rows != 3 || E.cols != 3) continue;
+    cv::Mat Rcv, tcv;
+    const int good = cv::recoverPose(E, pa, pb, Rcv, tcv, 1.0, cv::Point2d(0, 0), mask);
+    if (good < opt.min_inliers) continue;
+    cv::cv2eigen(Rcv, *R_rl);
+    cv::cv2eigen(tcv, *t_rl);
+    pair_inliers = good;
+    l = i;
+    break;
+  }
+  if (l < 0) {
+    std::ostringstream ss;
+    ss.precision(3);
+    ss << "no frame pair with parallax >= " << opt.min_parallax_px << " px and >= "
+       << opt.min_correspondences << " correspondences (best parallax " << best_parallax
+       << " px, most common features " << best_common << ")";
+    *why_not = ss.str();
+  }
+  (void)pair_inliers;
+  return l;
+}
+
+std::map<int, Track> tracksOf(const std::vector<SfmFrame>& frames) {
+  std::map<int, Track> tracks;
+  for (size_t k = 0; k < frames.size(); ++k)
+    for (size_t j = 0; j < frames[k].ids.size(); ++j)
+      tracks[frames[k].ids[j]].obs.emplace_back(static_cast<int>(k), frames[k].xy[j]);
+  return tracks;
+}
+
+// Poses of all frames (world: camera l, unit baseline to r) with the
+// features triangulated along the way; false with the reason when PnP
+// fails for a frame.
+bool registerFrames(int l, int r, const Eigen::Matrix3d& R_rl, const Eigen::Vector3d& t_rl, const SfmOptions& opt,
+                    std::map<int, Track>* tracks, std::vector<Pose>* poses_out, std::string* why_not) {
+  std::vector<Pose>& poses = *poses_out;
+  poses[l].known = true;
+  poses[r].known = true;
+  poses[r].q = Eigen::Quaterniond(R_rl).normalized();
+  poses[r].t = t_rl.normalized();
+  const double tri_err = opt.max_reprojection_px / opt.focal;
+  triangulateAll(tracks, poses, tri_err);
+
+  // Register the frames between the pair, then the older ones, each from its neighbour's pose.
+  for (int k = l + 1; k < r; ++k) {
+    if (!registerByPnp(k, poses[k - 1], *tracks, opt, &poses[k])) {
+      *why_not = "PnP failed for frame " + std::to_string(k);
+      return false;
+    }
+    triangulateAll(tracks, poses, tri_err);
+  }
+  for (int k = l - 1; k >= 0; --k) {
+    if (!registerByPnp(k, poses[k + 1], *tracks, opt, &poses[k])) {
+      *why_not = "PnP failed for frame " + std::to_string(k);
+      return false;
+    }
+    triangulateAll(tracks, poses, tri_err);
+  }
+  return true;
+}
+
+// Rotation of an angle-axis vector (the bundle adjustment's camera blocks).
+Eigen::Quaterniond angleAxisRotation(const Eigen::Vector3d& aa) {
+  const double a = aa.norm();
+  return a < 1e-12 ? Eigen::Quaterniond::Identity() : Eigen::Quaterniond(Eigen::AngleAxisd(a, aa / a));
+}
+
+// Untriangulates the points that reproject beyond max_reprojection_px (or
+// behind a camera) in any frame; returns their number.
+int dropReprojectionOutliers(const std::vector<Eigen::Vector3d>& qv, const std::vector<Pose>& poses,
+                             const SfmOptions& opt, std::map<int, Track>* tracks) {
+  int dropped = 0;
+  for (auto& kv : *tracks) {
+    Track& tr = kv.second;
+    if (!tr.triangulated) continue;
+    for (const auto& o : tr.obs) {
+      const Eigen::Vector3d pc = angleAxisRotation(qv[o.first]) * tr.p + poses[o.first].t;
+      if (tr.triangulated && (pc.z() < 1e-3 || opt.focal * (pc.head<2>() / pc.z() - o.second).norm() >
+                                                   opt.max_reprojection_px))
+        tr.triangulated = false, ++dropped;
+    }
+  }
+  return dropped;
+}
+
+// One bundle-adjustment pass over the triangulated points (frame l fixed);
+// false with the reason when there is nothing to solve or Ceres fails.
+bool bundleAdjustmentPass(int l, int r, int max_iterations, const SfmOptions& opt, std::vector<Eigen::Vector3d>* qv,
+                          std::vector<Pose>* poses, std::map<int, Track>* tracks, bool* converged,
+                          std::string* why_not) {
+  const int K = static_cast<int>(poses->size());
+  ceres::Problem problem;
+  for (int k = 0; k < K; ++k) {
+    problem.AddParameterBlock((*qv)[k].data(), 3);
+    problem.AddParameterBlock((*poses)[k].t.data(), 3);
+  }
+  int n_obs = 0;
+  for (auto& kv : *tracks) {
+    Track& tr = kv.second;
+    if (!tr.triangulated) continue;
+    for (const auto& o : tr.obs) {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 3, 3, 3>(
+              new ReprojectionCost(o.second, opt.focal)),
+          new ceres::HuberLoss(1.0), (*qv)[o.first].data(), (*poses)[o.first].t.data(), tr.p.data());
+      ++n_obs;
+    }
+  }
+  if (n_obs == 0) {
+    *why_not = "no triangulated features";
+    return false;
+  }
+  // Gauge: frame l fixed; the baseline to frame r keeps its length, its direction is free.
+  problem.SetParameterBlockConstant((*qv)[l].data());
+  problem.SetParameterBlockConstant((*poses)[l].t.data());
+  problem.SetManifold((*poses)[r].t.data(), new ceres::SphereManifold<3>);
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.max_num_iterations = max_iterations;
+  so.max_solver_time_in_seconds = opt.max_ba_seconds;
+  so.function_tolerance = 1e-5;
+  so.logging_type = ceres::SILENT;
+  so.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  if (summary.termination_type == ceres::FAILURE) {
+    *why_not = "bundle adjustment failed";
+    return false;
+  }
+  *converged = summary.termination_type == ceres::CONVERGENCE;
+  return true;
+}
+
+// Bundle adjustment, twice: the second pass without the points the first
+// one shows beyond max_reprojection_px (outliers the tracker let through);
+// skipped when there are none and the first pass converged.
+bool bundleAdjust(int l, int r, const SfmOptions& opt, std::vector<Pose>* poses, std::map<int, Track>* tracks,
+                  std::string* why_not) {
+  const int K = static_cast<int>(poses->size());
+  std::vector<Eigen::Vector3d> qv(K);  // angle-axis of R_c_w
+  for (int k = 0; k < K; ++k) {
+    const Eigen::AngleAxisd aa((*poses)[k].q);
+    qv[k] = aa.angle() * aa.axis();
+  }
+  bool first_pass_converged = false;
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      const int dropped = dropReprojectionOutliers(qv, *poses, opt, tracks);
+      if (dropped == 0 && first_pass_converged) break;  // nothing to re-solve
+    }
+    // The first pass only has to expose the outliers.
+    const int max_iterations = pass == 0 ? std::max(1, opt.max_ba_iterations / 2) : opt.max_ba_iterations;
+    if (!bundleAdjustmentPass(l, r, max_iterations, opt, &qv, poses, tracks, &first_pass_converged, why_not))
+      return false;
+  }
+  for (int k = 0; k < K; ++k) (*poses)[k].q = angleAxisRotation(qv[k]).normalized();
+  return true;
+}
+
+// The points without a large error anywhere, with the sum of their squared
+// errors (sq) and their number of observations (kept).
+std::map<int, Eigen::Vector3d> consistentPoints(const std::map<int, Track>& tracks, const std::vector<Pose>& poses,
+                                                const SfmOptions& opt, double* sq_out, int* kept_out) {
+  double sq = 0.0;
+  int kept = 0;
+  std::map<int, Eigen::Vector3d> pts_l;
+  for (const auto& kv : tracks) {
+    const Track& tr = kv.second;
+    if (!tr.triangulated) continue;
+    bool ok = true;
+    double s = 0.0;
+    for (const auto& o : tr.obs) {
+      const Eigen::Vector3d pc = poses[o.first].q * tr.p + poses[o.first].t;
+      const double e = pc.z() > 1e-3 ? opt.focal * (pc.head<2>() / pc.z() - o.second).norm() : 1e9;
+      ok = ok && e < opt.max_reprojection_px;
+      s += e * e;
+    }
+    if (!ok) continue;
+    sq += s;
+    kept += static_cast<int>(tr.obs.size());
+    pts_l[kv.first] = tr.p;
+  }
+  *sq_out = sq;
+  *kept_out = kept;
+  return pts_l;
+}
+
+// Poses and points in camera 0 with |p_c0_c(K-1)| = 1 into result (pair,
+// poses, points); false when there is no baseline.
+bool expressInCamera0(const std::vector<Pose>& poses, const std::map<int, Eigen::Vector3d>& pts_l,
+                      SfmResult* result) {
+  const int K = static_cast<int>(poses.size());
+  const int r = K - 1;
+  const Eigen::Quaterniond q_l_c0 = poses[0].q.conjugate();  // camera 0 -> world(l) rotation
+  const Eigen::Vector3d p_l_c0 = -(q_l_c0 * poses[0].t);     // camera 0 centre in world(l)
+  const Eigen::Quaterniond q_c0_l = q_l_c0.conjugate();
+  std::vector<Eigen::Quaterniond> q(K);
+  std::vector<Eigen::Vector3d> p(K);
+  for (int k = 0; k < K; ++k) {
+    const Eigen::Quaterniond q_l_ck = poses[k].q.conjugate();
+    const Eigen::Vector3d p_l_ck = -(q_l_ck * poses[k].t);
+    q[k] = (q_c0_l * q_l_ck).normalized();
+    p[k] = q_c0_l * (p_l_ck - p_l_c0);
+  }
+  const double scale = p[r].norm();
+  if (scale < 1e-9) return false;
+  result->q_c0_c = q;
+  result->p_c0_c.resize(K);
+  for (int k = 0; k < K; ++k) result->p_c0_c[k] = p[k] / scale;
+  result->points.clear();
+  for (const auto& kv : pts_l) result->points[kv.first] = q_c0_l * (kv.second - p_l_c0) / scale;
+  return true;
+}
+
 }  // namespace
 
 void pairParallax(const SfmFrame& a, const SfmFrame& b, double focal, double* parallax_px,
@@ -154,164 +397,22 @@ bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmRes
   };
   if (K < 3) return fail("fewer than 3 frames");
   const int r = K - 1;
+  std::string why;
 
-  // Initial pair: the oldest frame with enough parallax and correspondences to the newest.
-  int l = -1;
-  double best_parallax = 0.0;
-  int best_common = 0;
   Eigen::Matrix3d R_rl;
   Eigen::Vector3d t_rl;
-  int pair_inliers = 0;
-  for (int i = 0; i < r; ++i) {
-    double par;
-    int common;
-    pairParallax(frames[i], frames[r], opt.focal, &par, &common);
-    best_parallax = std::max(best_parallax, common >= opt.min_correspondences ? par : 0.0);
-    best_common = std::max(best_common, common);
-    if (common < opt.min_correspondences || par < opt.min_parallax_px) continue;
-    std::map<int, Eigen::Vector2d> in_i;
-    for (size_t j = 0; j < frames[i].ids.size(); ++j) in_i[frames[i].ids[j]] = frames[i].xy[j];
-    std::vector<cv::Point2d> pa, pb;
-    for (size_t j = 0; j < frames[r].ids.size(); ++j) {
-      auto it = in_i.find(frames[r].ids[j]);
-      if (it == in_i.end()) continue;
-      pa.emplace_back(it->second.x(), it->second.y());
-      pb.emplace_back(frames[r].xy[j].x(), frames[r].xy[j].y());
-    }
-    cv::Mat mask;
-    const cv::Mat E = cv::findEssentialMat(pa, pb, 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999,
-                                           opt.ransac_threshold_px / opt.focal, mask);
-    if (E.rows != 3 || E.cols != 3) continue;
-    cv::Mat Rcv, tcv;
-    const int good = cv::recoverPose(E, pa, pb, Rcv, tcv, 1.0, cv::Point2d(0, 0), mask);
-    if (good < opt.min_inliers) continue;
-    cv::cv2eigen(Rcv, R_rl);
-    cv::cv2eigen(tcv, t_rl);
-    pair_inliers = good;
-    l = i;
-    break;
-  }
-  if (l < 0) {
-    std::ostringstream ss;
-    ss.precision(3);
-    ss << "no frame pair with parallax >= " << opt.min_parallax_px << " px and >= "
-       << opt.min_correspondences << " correspondences (best parallax " << best_parallax
-       << " px, most common features " << best_common << ")";
-    return fail(ss.str());
-  }
-  (void)pair_inliers;
+  const int l = initialPair(frames, opt, &R_rl, &t_rl, &why);
+  if (l < 0) return fail(why);
 
-  std::map<int, Track> tracks;
-  for (int k = 0; k < K; ++k)
-    for (size_t j = 0; j < frames[k].ids.size(); ++j)
-      tracks[frames[k].ids[j]].obs.emplace_back(k, frames[k].xy[j]);
-
+  std::map<int, Track> tracks = tracksOf(frames);
   std::vector<Pose> poses(K);
-  poses[l].known = true;
-  poses[r].known = true;
-  poses[r].q = Eigen::Quaterniond(R_rl).normalized();
-  poses[r].t = t_rl.normalized();
-  const double tri_err = opt.max_reprojection_px / opt.focal;
-  triangulateAll(&tracks, poses, tri_err);
-
-  // Register the frames between the pair, then the older ones, each from its neighbour's pose.
-  for (int k = l + 1; k < r; ++k) {
-    if (!registerByPnp(k, poses[k - 1], tracks, opt, &poses[k]))
-      return fail("PnP failed for frame " + std::to_string(k));
-    triangulateAll(&tracks, poses, tri_err);
-  }
-  for (int k = l - 1; k >= 0; --k) {
-    if (!registerByPnp(k, poses[k + 1], tracks, opt, &poses[k]))
-      return fail("PnP failed for frame " + std::to_string(k));
-    triangulateAll(&tracks, poses, tri_err);
-  }
-
-  // Bundle adjustment, twice: the second pass without the points the first
-  // one shows beyond max_reprojection_px (outliers the tracker let through);
-  // skipped when there are none and the first pass converged.
-  std::vector<Eigen::Vector3d> qv(K);  // angle-axis of R_c_w
-  for (int k = 0; k < K; ++k) {
-    const Eigen::AngleAxisd aa(poses[k].q);
-    qv[k] = aa.angle() * aa.axis();
-  }
-  auto rotation = [&](int k) {
-    const double a = qv[k].norm();
-    return a < 1e-12 ? Eigen::Quaterniond::Identity()
-                     : Eigen::Quaterniond(Eigen::AngleAxisd(a, qv[k] / a));
-  };
-  bool first_pass_converged = false;
-  for (int pass = 0; pass < 2; ++pass) {
-    if (pass == 1) {
-      int dropped = 0;
-      for (auto& kv : tracks) {
-        Track& tr = kv.second;
-        if (!tr.triangulated) continue;
-        for (const auto& o : tr.obs) {
-          const Eigen::Vector3d pc = rotation(o.first) * tr.p + poses[o.first].t;
-          if (tr.triangulated && (pc.z() < 1e-3 || opt.focal * (pc.head<2>() / pc.z() - o.second).norm() >
-                                                       opt.max_reprojection_px))
-            tr.triangulated = false, ++dropped;
-        }
-      }
-      if (dropped == 0 && first_pass_converged) break;  // nothing to re-solve
-    }
-    ceres::Problem problem;
-    for (int k = 0; k < K; ++k) {
-      problem.AddParameterBlock(qv[k].data(), 3);
-      problem.AddParameterBlock(poses[k].t.data(), 3);
-    }
-    int n_obs = 0;
-    for (auto& kv : tracks) {
-      Track& tr = kv.second;
-      if (!tr.triangulated) continue;
-      for (const auto& o : tr.obs) {
-        problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 3, 3, 3>(
-                new ReprojectionCost(o.second, opt.focal)),
-            new ceres::HuberLoss(1.0), qv[o.first].data(), poses[o.first].t.data(), tr.p.data());
-        ++n_obs;
-      }
-    }
-    if (n_obs == 0) return fail("no triangulated features");
-    // Gauge: frame l fixed; the baseline to frame r keeps its length, its direction is free.
-    problem.SetParameterBlockConstant(qv[l].data());
-    problem.SetParameterBlockConstant(poses[l].t.data());
-    problem.SetManifold(poses[r].t.data(), new ceres::SphereManifold<3>);
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_SCHUR;
-    // The first pass only has to expose the outliers.
-    so.max_num_iterations = pass == 0 ? std::max(1, opt.max_ba_iterations / 2) : opt.max_ba_iterations;
-    so.max_solver_time_in_seconds = opt.max_ba_seconds;
-    so.function_tolerance = 1e-5;
-    so.logging_type = ceres::SILENT;
-    so.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    if (summary.termination_type == ceres::FAILURE) return fail("bundle adjustment failed");
-    first_pass_converged = summary.termination_type == ceres::CONVERGENCE;
-  }
-  for (int k = 0; k < K; ++k) poses[k].q = rotation(k).normalized();
+  if (!registerFrames(l, r, R_rl, t_rl, opt, &tracks, &poses, &why)) return fail(why);
+  if (!bundleAdjust(l, r, opt, &poses, &tracks, &why)) return fail(why);
 
   // Drop points with a large error anywhere; the rest give the RMS.
   double sq = 0.0;
   int kept = 0;
-  std::map<int, Eigen::Vector3d> pts_l;
-  for (auto& kv : tracks) {
-    Track& tr = kv.second;
-    if (!tr.triangulated) continue;
-    bool ok = true;
-    double s = 0.0;
-    for (const auto& o : tr.obs) {
-      const Eigen::Vector3d pc = poses[o.first].q * tr.p + poses[o.first].t;
-      const double e = pc.z() > 1e-3 ? opt.focal * (pc.head<2>() / pc.z() - o.second).norm() : 1e9;
-      ok = ok && e < opt.max_reprojection_px;
-      s += e * e;
-    }
-    if (!ok) continue;
-    sq += s;
-    kept += static_cast<int>(tr.obs.size());
-    pts_l[kv.first] = tr.p;
-  }
+  const std::map<int, Eigen::Vector3d> pts_l = consistentPoints(tracks, poses, opt, &sq, &kept);
   if (kept == 0) return fail("no feature survives the bundle adjustment");
   const double rms = std::sqrt(sq / kept);
   if (rms > opt.max_final_rms_px) {
@@ -321,26 +422,9 @@ bool solveSfm(const std::vector<SfmFrame>& frames, const SfmOptions& opt, SfmRes
   }
 
   // Express in camera 0 with |p_c0_c(K-1)| = 1.
-  const Eigen::Quaterniond q_l_c0 = poses[0].q.conjugate();  // camera 0 -> world(l) rotation
-  const Eigen::Vector3d p_l_c0 = -(q_l_c0 * poses[0].t);     // camera 0 centre in world(l)
-  const Eigen::Quaterniond q_c0_l = q_l_c0.conjugate();
-  std::vector<Eigen::Quaterniond> q(K);
-  std::vector<Eigen::Vector3d> p(K);
-  for (int k = 0; k < K; ++k) {
-    const Eigen::Quaterniond q_l_ck = poses[k].q.conjugate();
-    const Eigen::Vector3d p_l_ck = -(q_l_ck * poses[k].t);
-    q[k] = (q_c0_l * q_l_ck).normalized();
-    p[k] = q_c0_l * (p_l_ck - p_l_c0);
-  }
-  const double scale = p[r].norm();
-  if (scale < 1e-9) return fail("degenerate reconstruction (no baseline)");
+  if (!expressInCamera0(poses, pts_l, result)) return fail("degenerate reconstruction (no baseline)");
   result->pair_first = l;
   result->pair_second = r;
-  result->q_c0_c = q;
-  result->p_c0_c.resize(K);
-  for (int k = 0; k < K; ++k) result->p_c0_c[k] = p[k] / scale;
-  result->points.clear();
-  for (const auto& kv : pts_l) result->points[kv.first] = q_c0_l * (kv.second - p_l_c0) / scale;
   result->rms_px = rms;
   result->inliers = kept;
   return true;

@@ -41,6 +41,153 @@ void tangentBasis(const Eigen::Vector3d& g0, Eigen::Vector3d* b1, Eigen::Vector3
   *b2 = a.cross(*b1);
 }
 
+// One solve of the linear system and what the next solve needs from it.
+struct LinearSolution {
+  Eigen::VectorXd x;              // [v_0 .. v_K-1, gravity block, (ba), s / 100]
+  double cost = 0.0;              // weighted cost
+  double scale_var_raw = 0.0;     // variance of the scale unknown (s / 100)
+  int n_unknowns = 0;
+  double var_a = 0.0, var_b = 0.0;  // visual variances of the alpha and beta rows the residuals show
+};
+
+// Directions of the gravity block's unknowns: g_c0 itself (the identity) in
+// the free solve, the tangent plane at g0 in the refinement.
+Eigen::Matrix<double, 3, Eigen::Dynamic> gravityBlock(bool tangent, const Eigen::Vector3d& g0) {
+  const int ng = tangent ? 2 : 3;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> G(3, ng);
+  if (tangent) {
+    Eigen::Vector3d b1, b2;
+    tangentBasis(g0, &b1, &b2);
+    G.col(0) = b1;
+    G.col(1) = b2;
+  } else {
+    G = Eigen::Matrix3d::Identity();
+  }
+  return G;
+}
+
+// The [alpha, beta] rows of frame pair (i, i + 1) on its local unknowns
+// [v_i, v_j, gravity block, (ba), s]; nb: 3 with the accelerometer bias, else 0.
+void pairRows(const std::vector<AlignmentFrame>& frames, const Preintegration& pre_i, int i,
+              const Eigen::Vector3d& p_b_c, bool tangent, const Eigen::Vector3d& g0,
+              const Eigen::Matrix<double, 3, Eigen::Dynamic>& G, int nb, Eigen::MatrixXd* A_out,
+              Eigen::Matrix<double, 6, 1>* b_out) {
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  const int ng = static_cast<int>(G.cols());
+  const int ne = ng + nb;
+  const int j = i + 1;
+  const double dt = pre_i.dt();
+  const Eigen::Matrix3d Ri_t = frames[i].R_c0_b.transpose();
+  const Eigen::Matrix3d& Rj = frames[j].R_c0_b;
+  // Local unknowns [v_i, v_j, gravity block, s]
+  Eigen::MatrixXd& A = *A_out;
+  Eigen::Matrix<double, 6, 1>& b = *b_out;
+  A = Eigen::MatrixXd::Zero(6, 6 + ne + 1);
+  A.block<3, 3>(0, 0) = -dt * I;
+  A.block(0, 6, 3, ng) = 0.5 * dt * dt * Ri_t * G;
+  A.block<3, 1>(0, 6 + ne) = Ri_t * (frames[j].p_c0_c - frames[i].p_c0_c) / kScaleFactor;
+  if (nb) {
+    // alpha(ba) = alpha + J_alpha_ba ba (linearised at ba = 0), likewise beta.
+    A.block<3, 3>(0, 6 + ng) = -pre_i.delta().J_bias.block<3, 3>(kP, 0);
+    A.block<3, 3>(3, 6 + ng) = -pre_i.delta().J_bias.block<3, 3>(kV, 0);
+  }
+  b.head<3>() = pre_i.delta().alpha + Ri_t * Rj * p_b_c - p_b_c;
+  A.block<3, 3>(3, 0) = -I;
+  A.block<3, 3>(3, 3) = Ri_t * Rj;
+  A.block(3, 6, 3, ng) = dt * Ri_t * G;
+  b.tail<3>() = pre_i.delta().beta;
+  if (tangent) {
+    b.head<3>() -= 0.5 * dt * dt * Ri_t * g0;
+    b.tail<3>() -= dt * Ri_t * g0;
+  }
+}
+
+// Adds pair i's weighted normal equations (h, r on its local unknowns) to
+// the global system H, g.
+void scatterPair(int i, int K, int ne, const Eigen::MatrixXd& h, const Eigen::VectorXd& r, Eigen::MatrixXd* H,
+                 Eigen::VectorXd* g) {
+  std::vector<int> map(6 + ne + 1);
+  for (int c = 0; c < 3; ++c) map[c] = 3 * i + c, map[3 + c] = 3 * (i + 1) + c;
+  for (int c = 0; c < ne + 1; ++c) map[6 + c] = 3 * K + c;
+  for (int r1 = 0; r1 < 6 + ne + 1; ++r1) {
+    (*g)(map[r1]) += r(r1);
+    for (int c1 = 0; c1 < 6 + ne + 1; ++c1) (*H)(map[r1], map[c1]) += h(r1, c1);
+  }
+}
+
+// The weighted cost of sol->x and the visual variances its residuals show.
+void residualStatistics(const std::vector<Preintegration>& pre, const std::vector<Eigen::MatrixXd>& As,
+                        const std::vector<Eigen::Matrix<double, 6, 1>>& bs,
+                        const std::vector<Eigen::Matrix<double, 6, 6>>& Ws, int ne, LinearSolution* sol) {
+  const int K = static_cast<int>(pre.size()) + 1;
+  const Eigen::VectorXd& x = sol->x;
+  double c = 0.0;
+  // Residual sums for the visual-noise estimate: squared alpha and beta
+  // residuals and the IMU covariance traces.
+  double ea2 = 0.0, eb2 = 0.0, tra = 0.0, trb = 0.0;
+  for (int i = 0; i + 1 < K; ++i) {
+    Eigen::VectorXd xl(6 + ne + 1);
+    xl.head<3>() = x.segment<3>(3 * i);
+    xl.segment<3>(3) = x.segment<3>(3 * (i + 1));
+    xl.tail(ne + 1) = x.tail(ne + 1);
+    const Eigen::Matrix<double, 6, 1> e = As[i] * xl - bs[i];
+    c += e.dot(Ws[i] * e);
+    ea2 += e.head<3>().squaredNorm();
+    eb2 += e.tail<3>().squaredNorm();
+    const Matrix15d& C = pre[i].covariance();
+    tra += C.block<3, 3>(kP, kP).trace();
+    trb += C.block<3, 3>(kV, kV).trace();
+  }
+  // Moment estimate of the visual variances with the degrees-of-freedom correction.
+  const double m = 6.0 * (K - 1), dof_factor = m / std::max(1.0, m - (3.0 * K + ne + 1));
+  sol->var_a = std::max(0.0, (dof_factor * ea2 - tra) / (3.0 * (K - 1)));
+  sol->var_b = std::max(0.0, (dof_factor * eb2 - trb) / (3.0 * (K - 1)));
+  sol->cost = c;
+}
+
+// The weighted linear least squares, free (g_c0) or on the tangent plane at
+// g0 (with the accelerometer bias when estimate_ba); var_a, var_b: the visual
+// variances of the weighting. False when the solution is not finite.
+bool solveLinearSystem(const std::vector<AlignmentFrame>& frames, const std::vector<Preintegration>& pre,
+                       const Eigen::Vector3d& p_b_c, const AlignmentOptions& opt, bool estimate_ba, double var_a,
+                       double var_b, bool tangent, const Eigen::Vector3d& g0, LinearSolution* sol) {
+  const int K = static_cast<int>(frames.size());
+  const int ng = tangent ? 2 : 3;
+  const int nb = (tangent && estimate_ba) ? 3 : 0;  // accelerometer bias, refinement only
+  const int ne = ng + nb;
+  const int n = 3 * K + ne + 1;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  const Eigen::Matrix<double, 3, Eigen::Dynamic> G = gravityBlock(tangent, g0);
+  std::vector<Eigen::MatrixXd> As;
+  std::vector<Eigen::Matrix<double, 6, 1>> bs;
+  std::vector<Eigen::Matrix<double, 6, 6>> Ws;
+  for (int i = 0; i + 1 < K; ++i) {
+    Eigen::MatrixXd A;
+    Eigen::Matrix<double, 6, 1> b;
+    pairRows(frames, pre[i], i, p_b_c, tangent, g0, G, nb, &A, &b);
+    const Eigen::Matrix<double, 6, 6> W = pairWeight(pre[i], opt.covariance_weighting, var_a, var_b);
+    const Eigen::MatrixXd AtW = A.transpose() * W;
+    const Eigen::MatrixXd h = AtW * A;
+    const Eigen::VectorXd r = AtW * b;
+    // Scatter into the global system.
+    scatterPair(i, K, ne, h, r, &H, &g);
+    As.push_back(A);
+    bs.push_back(b);
+    Ws.push_back(W);
+  }
+  if (nb) H.block<3, 3>(3 * K + ng, 3 * K + ng) += Eigen::Matrix3d::Identity() / (opt.acc_bias_prior * opt.acc_bias_prior);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
+  sol->x = ldlt.solve(g);
+  // Variance of the scale unknown (s / 100) for the uncertainty gate.
+  Eigen::VectorXd e_s = Eigen::VectorXd::Zero(n);
+  e_s(n - 1) = 1.0;
+  sol->scale_var_raw = ldlt.solve(e_s)(n - 1);
+  sol->n_unknowns = n;
+  residualStatistics(pre, As, bs, Ws, ne, sol);
+  return sol->x.allFinite();
+}
+
 }  // namespace
 
 Eigen::Vector3d solveGyroBias(const std::vector<AlignmentFrame>& frames,
@@ -67,126 +214,30 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
   };
   const int K = static_cast<int>(frames.size());
   if (K < 3 || static_cast<int>(pre.size()) != K - 1) return fail("alignment needs >= 3 frames and K - 1 preintegrations");
-  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
 
   // Unknowns [v_0 .. v_K-1 (each in its body frame), gravity block, s / 100].
   // gravity block: g_c0 (3) in the free solve, w (2) on the tangent plane in the refinement.
   // The accelerometer bias needs the weighting (its prior is in the same units).
   const bool estimate_ba = opt.estimate_acc_bias && opt.covariance_weighting;
   double var_a = 0.0, var_b = 0.0;  // visual variances of the alpha and beta rows
-  double est_var_a = 0.0, est_var_b = 0.0;
-  double scale_var_raw = 0.0;
-  int n_unknowns = 0;
-  double* x_var_a = &est_var_a;
-  double* x_var_b = &est_var_b;
-  // Residual sums for the visual-noise estimate: squared alpha and beta
-  // residuals and the IMU covariance traces.
-  double ea2 = 0.0, eb2 = 0.0, tra = 0.0, trb = 0.0;
-  auto solve = [&](bool tangent, const Eigen::Vector3d& g0, Eigen::VectorXd* x, double* cost) {
-    const int ng = tangent ? 2 : 3;
-    const int nb = (tangent && estimate_ba) ? 3 : 0;  // accelerometer bias, refinement only
-    const int ne = ng + nb;
-    const int n = 3 * K + ne + 1;
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
-    Eigen::Matrix<double, 3, Eigen::Dynamic> G(3, ng);
-    if (tangent) {
-      Eigen::Vector3d b1, b2;
-      tangentBasis(g0, &b1, &b2);
-      G.col(0) = b1;
-      G.col(1) = b2;
-    } else {
-      G = I;
-    }
-    std::vector<Eigen::MatrixXd> As;
-    std::vector<Eigen::Matrix<double, 6, 1>> bs;
-    std::vector<Eigen::Matrix<double, 6, 6>> Ws;
-    for (int i = 0; i + 1 < K; ++i) {
-      const int j = i + 1;
-      const double dt = pre[i].dt();
-      const Eigen::Matrix3d Ri_t = frames[i].R_c0_b.transpose();
-      const Eigen::Matrix3d& Rj = frames[j].R_c0_b;
-      // Local unknowns [v_i, v_j, gravity block, s]
-      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(6, 6 + ne + 1);
-      Eigen::Matrix<double, 6, 1> b;
-      A.block<3, 3>(0, 0) = -dt * I;
-      A.block(0, 6, 3, ng) = 0.5 * dt * dt * Ri_t * G;
-      A.block<3, 1>(0, 6 + ne) = Ri_t * (frames[j].p_c0_c - frames[i].p_c0_c) / kScaleFactor;
-      if (nb) {
-        // alpha(ba) = alpha + J_alpha_ba ba (linearised at ba = 0), likewise beta.
-        A.block<3, 3>(0, 6 + ng) = -pre[i].delta().J_bias.block<3, 3>(kP, 0);
-        A.block<3, 3>(3, 6 + ng) = -pre[i].delta().J_bias.block<3, 3>(kV, 0);
-      }
-      b.head<3>() = pre[i].delta().alpha + Ri_t * Rj * p_b_c - p_b_c;
-      A.block<3, 3>(3, 0) = -I;
-      A.block<3, 3>(3, 3) = Ri_t * Rj;
-      A.block(3, 6, 3, ng) = dt * Ri_t * G;
-      b.tail<3>() = pre[i].delta().beta;
-      if (tangent) {
-        b.head<3>() -= 0.5 * dt * dt * Ri_t * g0;
-        b.tail<3>() -= dt * Ri_t * g0;
-      }
-      const Eigen::Matrix<double, 6, 6> W = pairWeight(pre[i], opt.covariance_weighting, var_a, var_b);
-      const Eigen::MatrixXd AtW = A.transpose() * W;
-      const Eigen::MatrixXd h = AtW * A;
-      const Eigen::VectorXd r = AtW * b;
-      // Scatter into the global system.
-      std::vector<int> map(6 + ne + 1);
-      for (int c = 0; c < 3; ++c) map[c] = 3 * i + c, map[3 + c] = 3 * j + c;
-      for (int c = 0; c < ne + 1; ++c) map[6 + c] = 3 * K + c;
-      for (int r1 = 0; r1 < 6 + ne + 1; ++r1) {
-        g(map[r1]) += r(r1);
-        for (int c1 = 0; c1 < 6 + ne + 1; ++c1) H(map[r1], map[c1]) += h(r1, c1);
-      }
-      As.push_back(A);
-      bs.push_back(b);
-      Ws.push_back(W);
-    }
-    if (nb) H.block<3, 3>(3 * K + ng, 3 * K + ng) += Eigen::Matrix3d::Identity() / (opt.acc_bias_prior * opt.acc_bias_prior);
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
-    *x = ldlt.solve(g);
-    // Variance of the scale unknown (s / 100) for the uncertainty gate.
-    Eigen::VectorXd e_s = Eigen::VectorXd::Zero(n);
-    e_s(n - 1) = 1.0;
-    scale_var_raw = ldlt.solve(e_s)(n - 1);
-    n_unknowns = n;
-    double c = 0.0;
-    ea2 = eb2 = tra = trb = 0.0;
-    for (int i = 0; i + 1 < K; ++i) {
-      Eigen::VectorXd xl(6 + ne + 1);
-      xl.head<3>() = x->segment<3>(3 * i);
-      xl.segment<3>(3) = x->segment<3>(3 * (i + 1));
-      xl.tail(ne + 1) = x->tail(ne + 1);
-      const Eigen::Matrix<double, 6, 1> e = As[i] * xl - bs[i];
-      c += e.dot(Ws[i] * e);
-      ea2 += e.head<3>().squaredNorm();
-      eb2 += e.tail<3>().squaredNorm();
-      const Matrix15d& C = pre[i].covariance();
-      tra += C.block<3, 3>(kP, kP).trace();
-      trb += C.block<3, 3>(kV, kV).trace();
-    }
-    // Moment estimate of the visual variances with the degrees-of-freedom correction.
-    const double m = 6.0 * (K - 1), dof_factor = m / std::max(1.0, m - (3.0 * K + ne + 1));
-    *x_var_a = std::max(0.0, (dof_factor * ea2 - tra) / (3.0 * (K - 1)));
-    *x_var_b = std::max(0.0, (dof_factor * eb2 - trb) / (3.0 * (K - 1)));
-    *cost = c;
-    return x->allFinite();
+  LinearSolution sol;
+  auto solve = [&](bool tangent, const Eigen::Vector3d& g0) {
+    return solveLinearSystem(frames, pre, p_b_c, opt, estimate_ba, var_a, var_b, tangent, g0, &sol);
   };
 
-  Eigen::VectorXd x;
-  double cost = 0.0;
-  if (!solve(false, Eigen::Vector3d::Zero(), &x, &cost)) return fail("alignment: singular system");
+  if (!solve(false, Eigen::Vector3d::Zero())) return fail("alignment: singular system");
   if (opt.covariance_weighting && opt.model_visual_noise) {
     // Feasible generalised least squares: re-weight with the IMU covariance
     // plus the visual variances the residuals show, a few times.
     for (int it = 0; it < opt.visual_noise_iterations; ++it) {
-      var_a = est_var_a, var_b = est_var_b;
-      if (!solve(false, Eigen::Vector3d::Zero(), &x, &cost)) return fail("alignment: singular system");
+      var_a = sol.var_a, var_b = sol.var_b;
+      if (!solve(false, Eigen::Vector3d::Zero())) return fail("alignment: singular system");
     }
-    var_a = est_var_a, var_b = est_var_b;
+    var_a = sol.var_a, var_b = sol.var_b;
   }
   res->var_alpha_visual = var_a;
   res->var_beta_visual = var_b;
+  const Eigen::VectorXd& x = sol.x;
   Eigen::Vector3d g = x.segment<3>(3 * K);
   const double s0 = x(3 * K + 3) / kScaleFactor;
   res->g_norm_unconstrained = g.norm();
@@ -199,7 +250,7 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
   // Refinement with |g| fixed.
   g = g.normalized() * opt.g_norm;
   for (int it = 0; it < opt.refine_iterations; ++it) {
-    if (!solve(true, g, &x, &cost)) return fail("alignment: singular system in the gravity refinement");
+    if (!solve(true, g)) return fail("alignment: singular system in the gravity refinement");
     Eigen::Vector3d b1, b2;
     tangentBasis(g, &b1, &b2);
     g = (g + b1 * x(3 * K) + b2 * x(3 * K + 1)).normalized() * opt.g_norm;
@@ -212,12 +263,12 @@ bool alignVisualInertial(const std::vector<AlignmentFrame>& frames,
   // Standard deviation of the scale: the inverse normal matrix, times the
   // residual's chi-square per degree of freedom when that exceeds one (or
   // always, without the weighting, whose units are arbitrary).
-  const double dof = std::max(1.0, 6.0 * (K - 1) - n_unknowns);
-  const double chi2 = cost / dof;
+  const double dof = std::max(1.0, 6.0 * (K - 1) - sol.n_unknowns);
+  const double chi2 = sol.cost / dof;
   const double f = opt.covariance_weighting ? std::max(1.0, chi2) : chi2;
-  res->scale_sigma = std::sqrt(std::max(0.0, scale_var_raw * f)) / kScaleFactor;
+  res->scale_sigma = std::sqrt(std::max(0.0, sol.scale_var_raw * f)) / kScaleFactor;
   res->g_c0 = g;
-  res->cost = cost;
+  res->cost = sol.cost;
   res->v_b.resize(K);
   for (int k = 0; k < K; ++k) res->v_b[k] = x.segment<3>(3 * k);
   return true;

@@ -118,6 +118,105 @@ class BiasPriorFactor : public ceres::SizedCostFunction<6, kBiasSize> {
   Eigen::Matrix<double, 6, 1> mean_, w_;
 };
 
+// The states as the estimator's parameter blocks: xb[k] pose, velocity and
+// td (0, held), bb[k] the biases.
+void packStates(const std::vector<NavState>& states, std::vector<std::array<double, kFrameSize>>* xb,
+                std::vector<std::array<double, kBiasSize>>* bb) {
+  for (size_t k = 0; k < states.size(); ++k) {
+    const NavState& x = states[k];
+    Eigen::Map<Eigen::Vector3d>((*xb)[k].data() + kFrameP) = x.p_w_b;
+    Eigen::Map<Eigen::Quaterniond>((*xb)[k].data() + kFrameQ) = x.q_w_b.normalized();
+    Eigen::Map<Eigen::Vector3d>((*xb)[k].data() + kFrameV) = x.v_w_b;
+    (*xb)[k][kFrameTd] = 0.0;
+    Eigen::Map<Eigen::Vector3d>((*bb)[k].data() + kBiasA) = x.ba;
+    Eigen::Map<Eigen::Vector3d>((*bb)[k].data() + kBiasG) = x.bg;
+  }
+}
+
+void unpackStates(const std::vector<std::array<double, kFrameSize>>& xb,
+                  const std::vector<std::array<double, kBiasSize>>& bb, std::vector<NavState>* states) {
+  for (size_t k = 0; k < states->size(); ++k) {
+    NavState& x = (*states)[k];
+    x.p_w_b = Eigen::Map<const Eigen::Vector3d>(xb[k].data() + kFrameP);
+    x.q_w_b = Eigen::Map<const Eigen::Quaterniond>(xb[k].data() + kFrameQ).normalized();
+    x.v_w_b = Eigen::Map<const Eigen::Vector3d>(xb[k].data() + kFrameV);
+    x.ba = Eigen::Map<const Eigen::Vector3d>(bb[k].data() + kBiasA);
+    x.bg = Eigen::Map<const Eigen::Vector3d>(bb[k].data() + kBiasG);
+  }
+}
+
+// Frames of the window that see each landmark of pts.
+std::map<int, int> framesSeeing(const std::vector<SfmFrame>& frames, const std::map<int, std::array<double, 3>>& pts) {
+  std::map<int, int> seen;
+  for (size_t k = 0; k < frames.size(); ++k)
+    for (size_t i = 0; i < frames[k].ids.size(); ++i)
+      if (pts.count(frames[k].ids[i])) ++seen[frames[k].ids[i]];
+  return seen;
+}
+
+// The reprojections of the landmarks seen in two frames or more; returns
+// their number.
+int addReprojections(const std::vector<SfmFrame>& frames, const std::map<int, int>& seen, const Eigen::Matrix3d& R_b_c,
+                     const Eigen::Vector3d& p_b_c, double sqrt_info, ceres::LossFunction* huber,
+                     std::vector<std::array<double, kFrameSize>>* xb, std::map<int, std::array<double, 3>>* pts,
+                     ceres::Problem* problem) {
+  int n_obs = 0;
+  for (size_t k = 0; k < frames.size(); ++k)
+    for (size_t i = 0; i < frames[k].ids.size(); ++i) {
+      const auto it = pts->find(frames[k].ids[i]);
+      if (it == pts->end() || seen.at(frames[k].ids[i]) < 2) continue;
+      problem->AddResidualBlock(new InitReprojectionFactor(frames[k].xy[i], R_b_c, p_b_c, sqrt_info),
+                                huber, (*xb)[k].data(), it->second.data());
+      ++n_obs;
+    }
+  return n_obs;
+}
+
+// The gauge prior on frame 0 and the bias prior on its bias block.
+void addPriors(const NavState& x0, const RefinementOptions& opt, double* xb0, double* bb0, ceres::Problem* problem) {
+  problem->AddResidualBlock(new GaugePriorFactor(x0.p_w_b, x0.q_w_b.normalized(), 1e4), nullptr, xb0);
+  Eigen::Matrix<double, 6, 1> mean, w;
+  mean.head<3>().setZero();
+  mean.tail<3>() = x0.bg;
+  w.head<3>().setConstant(1.0 / opt.acc_bias_prior);
+  w.tail<3>().setConstant(1.0 / opt.gyro_bias_prior);
+  problem->AddResidualBlock(new BiasPriorFactor(mean, w), nullptr, bb0);
+}
+
+ceres::Solver::Options solverOptions(const RefinementOptions& opt) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  // Gauss-Newton steps from the start: the initial point is close, and a
+  // damped start crawls along the weakly observed scale and accelerometer
+  // bias (19 iterations instead of 5 on a V1_01 window).
+  so.initial_trust_region_radius = opt.initial_trust_region;
+  so.max_num_iterations = opt.max_iterations;
+  so.max_solver_time_in_seconds = opt.max_seconds;
+  so.function_tolerance = 1e-6;
+  so.logging_type = ceres::SILENT;
+  so.num_threads = 1;
+  return so;
+}
+
+// Sum of the squared reprojection errors on the virtual focal, over the
+// observations the refinement used.
+double reprojectionSquares(const std::vector<NavState>& states, const std::map<int, Eigen::Vector3d>& points,
+                           const std::vector<SfmFrame>& frames, const std::map<int, int>& seen,
+                           const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c, double focal) {
+  double sq = 0.0;
+  for (size_t k = 0; k < states.size(); ++k) {
+    const NavState& x = states[k];
+    for (size_t i = 0; i < frames[k].ids.size(); ++i) {
+      const auto it = points.find(frames[k].ids[i]);
+      if (it == points.end() || seen.at(frames[k].ids[i]) < 2) continue;
+      const Eigen::Vector3d pc = R_b_c.transpose() * (x.q_w_b.conjugate() * (it->second - x.p_w_b) - p_b_c);
+      const double e = pc.z() > 1e-6 ? focal * (pc.head<2>() / pc.z() - frames[k].xy[i]).norm() : focal;
+      sq += e * e;
+    }
+  }
+  return sq;
+}
+
 }  // namespace
 
 bool refineVisualInertial(std::vector<NavState>* states, std::map<int, Eigen::Vector3d>* points,
@@ -136,15 +235,7 @@ bool refineVisualInertial(std::vector<NavState>* states, std::map<int, Eigen::Ve
 
   std::vector<std::array<double, kFrameSize>> xb(K);
   std::vector<std::array<double, kBiasSize>> bb(K);
-  for (int k = 0; k < K; ++k) {
-    const NavState& x = (*states)[k];
-    Eigen::Map<Eigen::Vector3d>(xb[k].data() + kFrameP) = x.p_w_b;
-    Eigen::Map<Eigen::Quaterniond>(xb[k].data() + kFrameQ) = x.q_w_b.normalized();
-    Eigen::Map<Eigen::Vector3d>(xb[k].data() + kFrameV) = x.v_w_b;
-    xb[k][kFrameTd] = 0.0;
-    Eigen::Map<Eigen::Vector3d>(bb[k].data() + kBiasA) = x.ba;
-    Eigen::Map<Eigen::Vector3d>(bb[k].data() + kBiasG) = x.bg;
-  }
+  packStates(*states, &xb, &bb);
   std::map<int, std::array<double, 3>> pts;
   for (const auto& kv : *points) pts[kv.first] = {kv.second.x(), kv.second.y(), kv.second.z()};
 
@@ -165,72 +256,26 @@ bool refineVisualInertial(std::vector<NavState>* states, std::map<int, Eigen::Ve
   const double sqrt_info = opt.focal / opt.pixel_sigma;
   // One loss for all reprojections; the problem owns it once added.
   ceres::LossFunction* huber = new ceres::HuberLoss(opt.huber_px / opt.pixel_sigma);
-  int n_obs = 0;
-  std::map<int, int> seen;
-  for (int k = 0; k < K; ++k)
-    for (size_t i = 0; i < frames[k].ids.size(); ++i)
-      if (pts.count(frames[k].ids[i])) ++seen[frames[k].ids[i]];
-  for (int k = 0; k < K; ++k)
-    for (size_t i = 0; i < frames[k].ids.size(); ++i) {
-      const auto it = pts.find(frames[k].ids[i]);
-      if (it == pts.end() || seen[frames[k].ids[i]] < 2) continue;
-      problem.AddResidualBlock(new InitReprojectionFactor(frames[k].xy[i], R_b_c, p_b_c, sqrt_info),
-                               huber, xb[k].data(), it->second.data());
-      ++n_obs;
-    }
+  const std::map<int, int> seen = framesSeeing(frames, pts);
+  const int n_obs = addReprojections(frames, seen, R_b_c, p_b_c, sqrt_info, huber, &xb, &pts, &problem);
   if (n_obs == 0) {
     delete huber;
     return fail("refinement: no observations");
   }
-  problem.AddResidualBlock(new GaugePriorFactor((*states)[0].p_w_b, (*states)[0].q_w_b.normalized(), 1e4),
-                           nullptr, xb[0].data());
-  Eigen::Matrix<double, 6, 1> mean, w;
-  mean.head<3>().setZero();
-  mean.tail<3>() = (*states)[0].bg;
-  w.head<3>().setConstant(1.0 / opt.acc_bias_prior);
-  w.tail<3>().setConstant(1.0 / opt.gyro_bias_prior);
-  problem.AddResidualBlock(new BiasPriorFactor(mean, w), nullptr, bb[0].data());
+  addPriors((*states)[0], opt, xb[0].data(), bb[0].data(), &problem);
 
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_SCHUR;
-  // Gauss-Newton steps from the start: the initial point is close, and a
-  // damped start crawls along the weakly observed scale and accelerometer
-  // bias (19 iterations instead of 5 on a V1_01 window).
-  so.initial_trust_region_radius = opt.initial_trust_region;
-  so.max_num_iterations = opt.max_iterations;
-  so.max_solver_time_in_seconds = opt.max_seconds;
-  so.function_tolerance = 1e-6;
-  so.logging_type = ceres::SILENT;
-  so.num_threads = 1;
   ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
+  ceres::Solve(solverOptions(opt), &problem, &summary);
   if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost))
     return fail("refinement: bundle adjustment failed");
 
-  for (int k = 0; k < K; ++k) {
-    NavState& x = (*states)[k];
-    x.p_w_b = Eigen::Map<const Eigen::Vector3d>(xb[k].data() + kFrameP);
-    x.q_w_b = Eigen::Map<const Eigen::Quaterniond>(xb[k].data() + kFrameQ).normalized();
-    x.v_w_b = Eigen::Map<const Eigen::Vector3d>(xb[k].data() + kFrameV);
-    x.ba = Eigen::Map<const Eigen::Vector3d>(bb[k].data() + kBiasA);
-    x.bg = Eigen::Map<const Eigen::Vector3d>(bb[k].data() + kBiasG);
-  }
+  unpackStates(xb, bb, states);
   for (auto& kv : *points) {
     const auto& p = pts[kv.first];
     kv.second = Eigen::Vector3d(p[0], p[1], p[2]);
   }
   // Reprojection RMS on the virtual focal.
-  double sq = 0.0;
-  for (int k = 0; k < K; ++k) {
-    const NavState& x = (*states)[k];
-    for (size_t i = 0; i < frames[k].ids.size(); ++i) {
-      const auto it = points->find(frames[k].ids[i]);
-      if (it == points->end() || seen[frames[k].ids[i]] < 2) continue;
-      const Eigen::Vector3d pc = R_b_c.transpose() * (x.q_w_b.conjugate() * (it->second - x.p_w_b) - p_b_c);
-      const double e = pc.z() > 1e-6 ? opt.focal * (pc.head<2>() / pc.z() - frames[k].xy[i]).norm() : opt.focal;
-      sq += e * e;
-    }
-  }
+  const double sq = reprojectionSquares(*states, *points, frames, seen, R_b_c, p_b_c, opt.focal);
   if (res) {
     res->initial_cost = summary.initial_cost;
     res->final_cost = summary.final_cost;
