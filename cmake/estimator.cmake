@@ -46,7 +46,7 @@ if(CATKIN_ENABLE_TESTING)
 endif()
 
 # The offline runner (reads bags: ROS layer).
-add_executable(td_vio_run src/tools/td_vio_run.cpp)
+add_executable(td_vio_run src/tools/td_vio_run.cpp src/tools/bag_input.cpp)
 target_link_libraries(td_vio_run td_vio_pipeline td_vio_ros)
 install(TARGETS td_vio_run RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 

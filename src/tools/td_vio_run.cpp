@@ -20,37 +20,28 @@
 // --loop N plays the bag N times with its own stamps, as `rosbag play -l`
 // does: time jumps back at every loop and td_vio restarts (a long-run test).
 //
-// The command line is parsed in the ROS-free core (run_options.h); here: the
-// inputs (readGroundTruth, chooseTopics), the reader thread (readBag), the estimator side (RunLoop)
-// and the report (printReport, writeSummary).
+// The command line is parsed in the ROS-free core (run_options.h), the bag
+// read by the reader thread of bag_input.h; here: the estimator side
+// (RunLoop) and the report (printReport, writeSummary).
+
+#include "bag_input.h"
 
 #include "td_vio/config/yaml_reader.h"
 #include "td_vio/io/trajectory_writer.h"
-#include "td_vio/pipeline/ground_truth_gravity.h"
 #include "td_vio/pipeline/pipeline.h"
 #include "td_vio/pipeline/run_options.h"
 #include "td_vio/pipeline/run_summary.h"
-#include "td_vio/ros/feature_conversions.h"
-#include "td_vio/ros/image_conversions.h"
-#include "td_vio/ros/imu_conversions.h"
 
 #include <rosbag/bag.h>
-#include <rosbag/view.h>
-#include <sensor_msgs/Image.h>
-#include <sensor_msgs/Imu.h>
-#include <sensor_msgs/PointCloud.h>
 
 #include <Eigen/Geometry>
 
 #include <algorithm>
 #include <chrono>
-#include <condition_variable>
 #include <cmath>
 #include <cstdio>
-#include <deque>
 #include <exception>
 #include <fstream>
-#include <mutex>
 #include <optional>
 #include <thread>
 
@@ -68,154 +59,6 @@ int usageError(const std::string& why) {
 constexpr double kWaitingMessagePeriod = 2.0;  // [s]
 // Dropped images (and feature messages) are named up to this many times.
 constexpr size_t kDroppedInputsNamed = 5;
-
-const char kFeatureTopic[] = "/feature_tracker/feature";
-
-// One input for the estimator thread, in bag order.
-struct Input {
-  enum Kind { kImu, kFrame, kFeatures, kBadImage, kBadFeatures, kEndOfPlay, kEnd };
-  Kind kind = kEnd;
-  ImuSample imu;
-  TrackedFrame frame;
-  double stamp = NAN;  // of a frame or of a dropped message
-  std::string error;   // why it was dropped
-};
-
-// Bounded queue between the reader/tracker thread and the estimator thread.
-class InputQueue {
- public:
-  explicit InputQueue(size_t capacity) : capacity_(capacity) {}
-  // Blocks while full; false once closed (the consumer gave up).
-  bool push(Input in) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    not_full_.wait(lock, [&] { return queue_.size() < capacity_ || closed_; });
-    if (closed_) return false;
-    queue_.push_back(std::move(in));
-    not_empty_.notify_one();
-    return true;
-  }
-  Input pop() {
-    std::unique_lock<std::mutex> lock(mutex_);
-    not_empty_.wait(lock, [&] { return !queue_.empty(); });
-    Input in = std::move(queue_.front());
-    queue_.pop_front();
-    not_full_.notify_one();
-    return in;
-  }
-  void close() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    closed_ = true;
-    not_full_.notify_all();
-  }
-
- private:
-  size_t capacity_;
-  std::mutex mutex_;
-  std::condition_variable not_full_, not_empty_;
-  std::deque<Input> queue_;
-  bool closed_ = false;
-};
-
-bool endsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-// --- input loading
-
-// The bag and the topics the run reads from it.
-struct BagInput {
-  rosbag::Bag bag;
-  std::string path, imu_topic, frame_topic;
-  bool use_features = false;  // frame_topic carries PointCloud features, not images
-  size_t imu_messages = 0, frame_messages = 0;
-};
-
-// Images or features (features with --features or when the bag has no
-// images); throws naming the bag when a topic is empty.
-void chooseTopics(const RunOptions& run, const std::string& imu_topic, const std::string& image_topic,
-                  BagInput* in) {
-  in->imu_topic = imu_topic;
-  in->use_features = run.force_features || rosbag::View(in->bag, rosbag::TopicQuery(image_topic)).size() == 0;
-  in->frame_topic = in->use_features ? kFeatureTopic : image_topic;
-  in->imu_messages = rosbag::View(in->bag, rosbag::TopicQuery(imu_topic)).size();
-  in->frame_messages = rosbag::View(in->bag, rosbag::TopicQuery(in->frame_topic)).size();
-  if (in->imu_messages == 0) throw std::runtime_error(in->path + ": no messages on imu_topic '" + imu_topic + "'");
-  if (in->frame_messages == 0) throw std::runtime_error(in->path + ": no messages on '" + in->frame_topic + "'");
-}
-
-// Ground truth: TUM, or EuRoC csv by its ending.
-std::vector<GroundTruthState> readGroundTruth(const std::string& path) {
-  return endsWith(path, ".csv") ? readEurocGroundTruthCsv(path) : readTumTrajectory(path);
-}
-
-// Ground truth rotated z-up from the bag's IMU when its frame is not
-// gravity-aligned (ground_truth_gravity.h).
-void alignGroundTruthWithGravity(rosbag::Bag& bag, const std::string& imu_topic, std::vector<GroundTruthState>* gt) {
-  GroundTruthGravity gravity(*gt);
-  for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery(imu_topic))) {
-    sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
-    if (imu) gravity.addImu(ros_adapter::fromRos(*imu));
-  }
-  const double tilt_deg = gravity.alignZUp(gt);
-  if (tilt_deg > 0.0)
-    std::printf("td_vio_run: ground truth frame is %.1f deg from gravity-aligned; rotating it (z up)\n", tilt_deg);
-}
-
-// --- the reader thread: bag order, images tracked, bad messages marked
-
-Input readMessage(const rosbag::MessageInstance& m, const BagInput& in, FeatureTracker* tracker) {
-  Input out;
-  if (m.getTopic() == in.imu_topic) {
-    sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
-    if (!imu) throw std::runtime_error("'" + in.imu_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Imu");
-    out.kind = Input::kImu;
-    out.imu = ros_adapter::fromRos(*imu);
-  } else if (in.use_features) {
-    sensor_msgs::PointCloud::ConstPtr cloud = m.instantiate<sensor_msgs::PointCloud>();
-    if (!cloud)
-      throw std::runtime_error("'" + in.frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/PointCloud");
-    out.stamp = cloud->header.stamp.toSec();
-    try {
-      out.frame = ros_adapter::fromPointCloud(*cloud);
-      out.kind = Input::kFeatures;
-    } catch (const std::invalid_argument& e) {
-      out.kind = Input::kBadFeatures;
-      out.error = e.what();
-    }
-  } else {
-    sensor_msgs::Image::ConstPtr img = m.instantiate<sensor_msgs::Image>();
-    if (!img) throw std::runtime_error("'" + in.frame_topic + "' holds " + m.getDataType() + ", expected sensor_msgs/Image");
-    out.stamp = img->header.stamp.toSec();
-    try {
-      out.frame = tracker->track(ros_adapter::monoImage(img), out.stamp);
-      out.kind = Input::kFrame;
-    } catch (const ImageError& e) {
-      out.kind = Input::kBadImage;
-      out.error = e.what();
-    }
-  }
-  return out;
-}
-
-// Every play of the bag into `inputs`, each ended by kEndOfPlay, then kEnd.
-// An error (a wrong message type) ends it early, kept in *error.
-void readBag(const BagInput& in, const std::string& config_path, int plays, InputQueue* inputs,
-             std::exception_ptr* error) {
-  try {
-    FeatureTracker tracker(TrackerOptions::load(config_path), loadCamera(config_path));
-    rosbag::View view(in.bag, rosbag::TopicQuery(std::vector<std::string>{in.imu_topic, in.frame_topic}));
-    for (int play = 0; play < plays; ++play) {
-      for (const rosbag::MessageInstance& m : view)
-        if (!inputs->push(readMessage(m, in, &tracker))) return;
-      Input end_of_play;
-      end_of_play.kind = Input::kEndOfPlay;
-      if (!inputs->push(std::move(end_of_play))) return;
-    }
-  } catch (...) {
-    *error = std::current_exception();
-  }
-  inputs->push(Input());  // kEnd
-}
 
 // --- the run loop (estimator side)
 
