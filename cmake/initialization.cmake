@@ -8,6 +8,7 @@ add_library(td_vio_initialization
   src/initialization/visual_inertial_refinement.cpp
   src/initialization/static_start.cpp
   src/initialization/initializer.cpp
+  src/initialization/initializer_steps.cpp
   src/initialization/evaluation.cpp
 )
 # The refinement uses the estimator's preintegration factor and parameter blocks.
