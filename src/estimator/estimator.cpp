@@ -112,9 +112,9 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     if (it == by_stamp.end()) continue;
     auto f = makeFrame(*it->second, init.states[k], init.td);
     if (!window_.empty()) {
-      f->imu_from_previous = imu_.between(window_.back()->stamp, f->stamp);
       const NavState prev = stateOf(*window_.back());
-      f->pre_from_previous = std::make_shared<Preintegration>(f->imu_from_previous, prev.ba, prev.bg, opt_.noise);
+      f->pre_from_previous = std::make_shared<Preintegration>(imu_.between(window_.back()->stamp, f->stamp), prev.ba,
+                                                              prev.bg, opt_.noise);
     }
     if (!buildCache(f.get())) continue;
     window_.push_back(std::move(f));
@@ -199,12 +199,10 @@ FrameOutcome Estimator::processFrame(const TrackedFrame& t, EstimatorOutput* out
 
   // Predict the new state from the last one through the IMU.
   const NavState xl = stateOf(*last);
-  std::vector<ImuSample> readings = imu_.between(last->stamp, t.stamp);
-  auto pre = std::make_shared<Preintegration>(readings, xl.ba, xl.bg, opt_.noise);
+  auto pre = std::make_shared<Preintegration>(imu_.between(last->stamp, t.stamp), xl.ba, xl.bg, opt_.noise);
   const NavState x = predictState(xl, pre->delta(), g_w_);
   auto f = makeFrame(t, x, td);
   f->pre_from_previous = pre;
-  f->imu_from_previous = std::move(readings);
   if (!buildCache(f.get())) return FrameOutcome::kWaitingForImu;  // nor reaches back far enough around it
   if (holding_still_) {
     int common = 0;

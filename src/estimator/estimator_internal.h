@@ -38,8 +38,9 @@ struct Estimator::Frame {
   double* solve_x = x;
   double* solve_b = b;
   double td() const { return x[kFrameTd]; }
-  std::shared_ptr<Preintegration> pre_from_previous;  // from the previous window frame to this one
-  std::vector<ImuSample> imu_from_previous;           // its readings, kept for merging
+  // From the previous window frame to this one; its readings (samples())
+  // are what a dropped frame's merge starts from.
+  std::shared_ptr<Preintegration> pre_from_previous;
   // The pose at the corrected time t_k + td_k, propagated through the IMU cache.
   std::shared_ptr<FramePropagation> propagation = std::make_shared<FramePropagation>();
   std::map<int, Eigen::Vector2d> obs;

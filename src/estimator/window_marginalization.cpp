@@ -77,7 +77,6 @@ void Estimator::marginalizeOldest() {
   window_.pop_front();
   if (!window_.empty()) {
     window_.front()->pre_from_previous.reset();
-    window_.front()->imu_from_previous.clear();
   }
   for (auto& f : window_)
     for (int id : ended) f->obs.erase(id);
@@ -168,15 +167,14 @@ void Estimator::dropFrame(size_t index) {
   if (index + 1 < window_.size()) {
     Frame* next = window_[index + 1].get();
     if (f->pre_from_previous && next->pre_from_previous && index > 0) {
-      std::vector<ImuSample> merged = f->imu_from_previous;
-      merged.insert(merged.end(), next->imu_from_previous.begin() + 1, next->imu_from_previous.end());
+      // The readings the two preintegrations kept, the shared one once.
+      std::vector<ImuSample> merged = f->pre_from_previous->samples();
+      const std::vector<ImuSample>& after = next->pre_from_previous->samples();
+      merged.insert(merged.end(), after.begin() + 1, after.end());
       const NavState prev = stateOf(*window_[index - 1]);
-      auto pre = std::make_shared<Preintegration>(merged, prev.ba, prev.bg, opt_.noise);
-      next->pre_from_previous = pre;
-      next->imu_from_previous = std::move(merged);
+      next->pre_from_previous = std::make_shared<Preintegration>(merged, prev.ba, prev.bg, opt_.noise);
     } else {
       next->pre_from_previous.reset();
-      next->imu_from_previous.clear();
     }
   }
   window_.erase(window_.begin() + index);
