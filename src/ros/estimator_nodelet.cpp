@@ -327,23 +327,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
       for (const auto& [id, p] : estimator_->retiredLandmarks()) pts.push_back(p);
       history_cloud_pub_.publish(sensor_msgs::PointCloud::ConstPtr(ros_adapter::landmarkCloud(t, pts)));
     }
-    // The frame before the newest, once it is a keyframe: what a pose graph takes.
-    if (window.size() >= 2) {
-      const WindowFrameState& kf = window[window.size() - 2];
-      if (kf.keyframe && kf.stamp > last_keyframe_stamp_) {
-        last_keyframe_stamp_ = kf.stamp;
-        nav_msgs::Odometry::Ptr pose =
-            ros_adapter::toOdometry(kf.stamp, kf.p_w_b_corrected, kf.q_w_b_corrected, kf.state.v_w_b, "body");
-        pose->header.stamp = imageStamp(kf.stamp);
-        keyframe_pose_pub_.publish(nav_msgs::Odometry::ConstPtr(pose));
-        for (const TrackedFrame& f : recent_)
-          if (f.stamp == kf.stamp) {
-            sensor_msgs::PointCloud::Ptr points = ros_adapter::keyframePoints(kf.stamp, kf, f, landmarks);
-            points->header.stamp = pose->header.stamp;
-            keyframe_point_pub_.publish(sensor_msgs::PointCloud::ConstPtr(points));
-          }
-      }
-    }
+    publishKeyframe(window, landmarks);
     if (writer_) {
       try {
         writer_->write(out, RunHealth{estimator_->imu().size(), queue_.size()});
@@ -363,6 +347,25 @@ class EstimatorNodelet : public nodelet::Nodelet {
       for (const ImuSample& s : imu.samples())
         if (s.t > out.stamp) midpointStep(s, out.state.ba, out.state.bg, &delta_);
     }
+  }
+
+  // The frame before the newest, once it is a keyframe: what a pose graph
+  // takes (keyframe_pose, and keyframe_point with the frame's pixels).
+  void publishKeyframe(const std::vector<WindowFrameState>& window, const std::map<int, Eigen::Vector3d>& landmarks) {
+    if (window.size() < 2) return;
+    const WindowFrameState& kf = window[window.size() - 2];
+    if (!kf.keyframe || kf.stamp <= last_keyframe_stamp_) return;
+    last_keyframe_stamp_ = kf.stamp;
+    nav_msgs::Odometry::Ptr pose =
+        ros_adapter::toOdometry(kf.stamp, kf.p_w_b_corrected, kf.q_w_b_corrected, kf.state.v_w_b, "body");
+    pose->header.stamp = imageStamp(kf.stamp);
+    keyframe_pose_pub_.publish(nav_msgs::Odometry::ConstPtr(pose));
+    for (const TrackedFrame& f : recent_)
+      if (f.stamp == kf.stamp) {
+        sensor_msgs::PointCloud::Ptr points = ros_adapter::keyframePoints(kf.stamp, kf, f, landmarks);
+        points->header.stamp = pose->header.stamp;
+        keyframe_point_pub_.publish(sensor_msgs::PointCloud::ConstPtr(points));
+      }
   }
 
   // The received stamp of the image at t (seconds), or t itself.
