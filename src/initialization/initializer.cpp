@@ -46,6 +46,7 @@ void Initializer::reset() {
   imu_ = ImuBuffer();
   last_attempt_stamp_ = -1e300;
   last_why_not_.clear();
+  notices_.clear();
   rotation_pairs_.clear();  // their IMU is gone
 }
 
@@ -114,8 +115,8 @@ bool Initializer::tryInitialize(InitialState* out, std::string* why_not, Initial
                                 std::to_string(opt_.estimate_extrinsic) + ")";
   if (windowFull()) {
     last_attempt_stamp_ = window_.back().stamp;
-    // A notice is news once: repeated until the next attempt, it is a reason.
-    last_why_not_ = ok ? "" : why.rfind(kInitializerNotice, 0) == 0 ? why.substr(sizeof(kInitializerNotice) - 1) : why;
+    // A notice is news once (takeNotices); repeated until the next attempt, it is a reason.
+    last_why_not_ = ok ? "" : why;
   }
   if (why_not) *why_not = why;
   return ok;
@@ -183,9 +184,10 @@ bool Initializer::searchOffset(const std::vector<double>& stamps, const Eigen::M
     const double from = opt_.td_search.range;
     opt_.td_search.range = std::min(2.0 * from, opt_.td_search_max_range);
     std::ostringstream ss;
-    ss << kInitializerNotice << "time offset beyond the +-" << 1e3 * from << " ms search range (best at "
+    ss << "time offset beyond the +-" << 1e3 * from << " ms search range (best at "
        << 1e3 * d->td.td << " ms, its edge): searching +-" << 1e3 * opt_.td_search.range << " ms from now on";
     *why_not = ss.str();
+    notices_.push_back(*why_not);
     return false;
   }
   if (d->td.evaluations == 0) return false;  // the IMU does not cover the search yet

@@ -25,9 +25,9 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
                                      const Eigen::Matrix3d& R_b_c, const Eigen::Vector3d& p_b_c, double g_norm) {
   return [gt = std::move(gt), frames, td, R_b_c, p_b_c, g_norm](const std::vector<TrackedFrame>& buffered,
                                                                  const ImuBuffer& imu, InitialState* out,
-                                                                 std::string* why) {
+                                                                 InitializerReport* report) {
     if (buffered.size() < frames) {
-      *why = "collecting frames";
+      report->why_not = "collecting frames";
       return false;
     }
     auto at = [&](double t, NavState* x) { return interpolateGroundTruth(gt, t, x); };
@@ -39,7 +39,7 @@ InitializerFn groundTruthInitializer(std::vector<GroundTruthState> gt, size_t fr
     for (size_t k = buffered.size() - frames; k < buffered.size(); ++k) {
       NavState x;
       if (!at(buffered[k].stamp, &x)) {
-        *why = "no ground truth at the frame time";
+        report->why_not = "no ground truth at the frame time";
         return false;
       }
       init.stamps.push_back(buffered[k].stamp);
@@ -97,8 +97,8 @@ void perturbInitialState(const InitialStateError& e, InitialState* st) {
 
 InitializerFn perturbedInitializer(InitializerFn init, const InitialStateError& e) {
   return [init = std::move(init), e](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu, InitialState* out,
-                                     std::string* why) {
-    if (!init(frames, imu, out, why)) return false;
+                                     InitializerReport* report) {
+    if (!init(frames, imu, out, report)) return false;
     perturbInitialState(e, out);
     return true;
   };
@@ -107,18 +107,18 @@ InitializerFn perturbedInitializer(InitializerFn init, const InitialStateError& 
 InitializerFn delayedInitializer(InitializerFn init, double delay_s) {
   auto first_stamp = std::make_shared<double>(NAN);
   return [init = std::move(init), delay_s, first_stamp](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
-                                                        InitialState* out, std::string* why) {
-    if (frames.empty()) return init(frames, imu, out, why);
+                                                        InitialState* out, InitializerReport* report) {
+    if (frames.empty()) return init(frames, imu, out, report);
     if (!std::isfinite(*first_stamp) || frames.front().stamp < *first_stamp) *first_stamp = frames.front().stamp;
     const double waited = frames.back().stamp - *first_stamp;
     if (waited < delay_s) {
       std::ostringstream ss;
       ss.precision(3);
       ss << "not before " << delay_s << " s after the first image (--init-after), now " << waited << " s";
-      *why = ss.str();
+      report->why_not = ss.str();
       return false;
     }
-    return init(frames, imu, out, why);
+    return init(frames, imu, out, report);
   };
 }
 
@@ -127,7 +127,7 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
   auto fed_frames = std::make_shared<double>(-1e300);
   auto fed_imu = std::make_shared<double>(-1e300);
   return [init, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
-                                     InitialState* out, std::string* why) {
+                                     InitialState* out, InitializerReport* report) {
     // A new stream: the IMU jumped back (by the monitor's rule, on which the
     // pipeline restarted its buffer) or the frames went back. Start from nothing.
     if ((!imu.empty() && ImuStreamMonitor::isJumpBack(imu.back().t, *fed_imu)) ||
@@ -152,16 +152,18 @@ InitializerFn visualInertialInitializer(const InitializerOptions& options) {
       }
     if (!added) {  // nothing new to try: the last attempt's reason stands
       if (!init->windowFull())
-        *why = "collecting frames (" + std::to_string(init->windowSize()) + "/" + std::to_string(o.window_size) + ")";
+        report->why_not =
+            "collecting frames (" + std::to_string(init->windowSize()) + "/" + std::to_string(o.window_size) + ")";
       else
-        *why = init->lastRefusal().empty() ? "waiting for IMU past the newest frame" : init->lastRefusal();
+        report->why_not = init->lastRefusal().empty() ? "waiting for IMU past the newest frame" : init->lastRefusal();
       return false;
     }
     // Also before the window is full: a start from rest needs no full window.
-    if (init->tryInitialize(out, why)) {
+    if (init->tryInitialize(out, &report->why_not)) {
       init->reset();
       return true;
     }
+    report->notices = init->takeNotices();
     return false;
   };
 }
@@ -237,8 +239,8 @@ std::vector<EstimatorOutput> Pipeline::poll() {
       queue_.pop_front();
       if (init_frames_.size() > 60) init_frames_.erase(init_frames_.begin());
       InitialState init;
-      std::string why;
-      if (init_ && init_(init_frames_, estimator_->imu(), &init, &why)) {
+      InitializerReport report;
+      if (init_ && init_(init_frames_, estimator_->imu(), &init, &report)) {
         estimator_->initialize(init, init_frames_);
         if (estimator_->initialized()) {
           init_frames_.clear();
@@ -247,11 +249,8 @@ std::vector<EstimatorOutput> Pipeline::poll() {
           last_init_why_ = "estimator refused the initial state: " + estimator_->failureReason();
         }
       } else {
-        if (why.rfind(kInitializerNotice, 0) == 0) {
-          why = why.substr(sizeof(kInitializerNotice) - 1);
-          note(why);
-        }
-        last_init_why_ = why;
+        for (const std::string& n : report.notices) note(n);
+        last_init_why_ = report.why_not;
       }
       continue;
     }

@@ -114,10 +114,9 @@ class InitializerNodelet : public nodelet::Nodelet {
     std::string why;
     InitializerDiagnostics d;
     if (!init_->tryInitialize(&st, &why, &d)) {
-      if (why.rfind(kInitializerNotice, 0) == 0)
-        NODELET_WARN("%s", why.substr(sizeof(kInitializerNotice) - 1).c_str());
-      else
-        NODELET_INFO_THROTTLE(2.0, "not initialised yet: %s", why.c_str());
+      const std::vector<std::string> notices = init_->takeNotices();
+      for (const std::string& n : notices) NODELET_WARN("%s", n.c_str());
+      if (notices.empty()) NODELET_INFO_THROTTLE(2.0, "not initialised yet: %s", why.c_str());
       return;
     }
     std_msgs::Header h;

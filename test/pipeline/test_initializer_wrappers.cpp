@@ -39,7 +39,10 @@ std::vector<TrackedFrame> framesUntil(double t_end) {
 
 bool initialize(const InitializerFn& init, double t_end, InitialState* out, std::string* why) {
   ImuBuffer imu;
-  return init(framesUntil(t_end), imu, out, why);
+  InitializerReport report;
+  const bool ok = init(framesUntil(t_end), imu, out, &report);
+  *why = report.why_not;
+  return ok;
 }
 
 }  // namespace

@@ -25,13 +25,10 @@
 #include <deque>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace td_vio {
-
-// Refusal reasons that start with this announce a change worth a log line of
-// its own (e.g. a widened offset search), not just a retry.
-constexpr char kInitializerNotice[] = "notice: ";
 
 struct InitializerOptions {
   int window_size = 11;                // K frames (VINS-Mono's WINDOW_SIZE 10 + 1)
@@ -179,6 +176,9 @@ class Initializer {
   const InitializerOptions& options() const { return opt_; }
   // Why the last attempt on a full window was refused ("" after a success).
   const std::string& lastRefusal() const { return last_why_not_; }
+  // What the attempts since the last call changed that is worth a log line
+  // of its own, not just a retry (e.g. a widened offset search); each once.
+  std::vector<std::string> takeNotices() { return std::exchange(notices_, {}); }
 
  private:
   bool attempt(InitialState* out, std::string* why_not, InitializerDiagnostics* diag);
@@ -201,6 +201,7 @@ class Initializer {
   ImuBuffer imu_;
   double last_attempt_stamp_ = -1e300;  // newest frame of the last attempt
   std::string last_why_not_;
+  std::vector<std::string> notices_;
   // The camera-IMU rotation: the YAML's, or calibrated once and kept (it is
   // the rig's, not the window's) from the first window handed over with it.
   Eigen::Matrix3d R_b_c_;

@@ -17,10 +17,17 @@
 
 namespace td_vio {
 
-// Builds an initial state from buffered frames and IMU; false (with a reason)
-// when it cannot yet.
+// Why an initialiser has not started yet, and what it changed that is worth
+// a message of its own (e.g. a widened offset search), each notice once.
+struct InitializerReport {
+  std::string why_not;
+  std::vector<std::string> notices;
+};
+
+// Builds an initial state from buffered frames and IMU; false (with the
+// report filled) when it cannot yet.
 using InitializerFn = std::function<bool(const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
-                                         InitialState* out, std::string* why_not)>;
+                                         InitialState* out, InitializerReport* report)>;
 
 // Initial state from ground truth (benchmarks and tests of the estimator
 // alone): the states of the last `frames` frames at their stamps, td from
