@@ -26,7 +26,7 @@ if(CATKIN_ENABLE_TESTING)
 endif()
 
 # Pipeline (tracker -> initialiser -> estimator), ROS-free.
-add_library(td_vio_pipeline src/pipeline/pipeline.cpp src/pipeline/run_summary.cpp)
+add_library(td_vio_pipeline src/pipeline/estimator_driver.cpp src/pipeline/initializer_feed.cpp src/pipeline/pipeline.cpp src/pipeline/run_summary.cpp)
 target_link_libraries(td_vio_pipeline PUBLIC td_vio_estimator td_vio_initialization)
 install(TARGETS td_vio_pipeline
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -38,6 +38,9 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_run_summary td_vio_pipeline)
   td_vio_gtest(test_initializer_wrappers test/pipeline/test_initializer_wrappers.cpp)
   target_link_libraries(test_initializer_wrappers td_vio_pipeline)
+  # The driver and the initialiser feed on the real April feature bag (read with rosbag).
+  td_vio_gtest(test_estimator_driver test/pipeline/test_estimator_driver.cpp)
+  target_link_libraries(test_estimator_driver td_vio_pipeline td_vio_initialization_ros)
   td_vio_gtest(test_pipeline test/pipeline/test_pipeline.cpp)
   target_link_libraries(test_pipeline td_vio_pipeline)
   target_compile_definitions(test_pipeline PRIVATE TD_VIO_SIM_DATA="${TD_VIO_SIM_DATA}")

@@ -23,7 +23,7 @@ target_link_libraries(td_vio_initialization_ros PUBLIC td_vio_ros td_vio_initial
 add_dependencies(td_vio_initialization_ros ${PROJECT_NAME}_generate_messages_cpp)
 
 add_library(td_vio_initialization_nodelets src/ros/initializer_nodelet.cpp)
-target_link_libraries(td_vio_initialization_nodelets td_vio_initialization_ros)
+target_link_libraries(td_vio_initialization_nodelets td_vio_initialization_ros td_vio_pipeline)
 add_dependencies(td_vio_initialization_nodelets ${PROJECT_NAME}_generate_messages_cpp)
 
 add_executable(td_vio_bench_initializer src/benchmark/initializer_benchmark.cpp)

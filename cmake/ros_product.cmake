@@ -12,7 +12,7 @@ target_link_libraries(td_vio_estimator_ros PUBLIC td_vio_ros td_vio_estimator)
 add_dependencies(td_vio_estimator_ros ${PROJECT_NAME}_generate_messages_cpp)
 
 add_library(td_vio_estimator_nodelets src/ros/estimator_nodelet.cpp)
-target_link_libraries(td_vio_estimator_nodelets td_vio_estimator_ros td_vio_output td_vio_initialization_ros)
+target_link_libraries(td_vio_estimator_nodelets td_vio_estimator_ros td_vio_output td_vio_initialization_ros td_vio_pipeline)
 add_dependencies(td_vio_estimator_nodelets ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
 
 # Plain nodes: each loads one nodelet in its own process.
@@ -92,6 +92,16 @@ if(CATKIN_ENABLE_TESTING)
   td_vio_rostest(euroc_launch_plain
     ARGS data:=${TD_VIO_SIM_BAG} output_path:=${CMAKE_BINARY_DIR}/test_output/euroc_launch_plain
     DEPENDENCIES ${TD_VIO_ROS_TEST_DEPS} feature_tracker_node initializer_node estimator_node)
+endif()
+
+if(CATKIN_ENABLE_TESTING)
+  # rostest: one recorded stream through the initialiser and estimator
+  # nodelets and through the offline composition: the same estimates.
+  add_rostest_gtest(test_nodelets_match_runner test/ros/nodelets_match_runner.test
+                    test/ros/test_nodelets_match_runner.cpp)
+  target_link_libraries(test_nodelets_match_runner td_vio_pipeline td_vio_initialization_ros)
+  target_compile_definitions(test_nodelets_match_runner PRIVATE TD_VIO_SOURCE_DIR="${TD_VIO_SOURCE_DIR}")
+  add_dependencies(test_nodelets_match_runner td_vio_initialization_nodelets td_vio_estimator_nodelets)
 endif()
 
 if(CATKIN_ENABLE_TESTING)

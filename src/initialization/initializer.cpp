@@ -24,7 +24,8 @@ InitializerOptions InitializerOptions::load(const std::string& yaml_path) {
   const ImuConfig imu = loadImuConfig(yaml_path);
   o.noise = imu.noise;
   o.g_norm = imu.g_norm;
-  o.td_initial = imu.td;
+  // The YAML's td is the first row's offset; td here is the middle row's.
+  o.td_initial = imu.td + (imu.rolling_shutter ? 0.5 * imu.rolling_shutter_tr : 0.0);
   const YamlReader y(yaml_path);
   o.estimate_extrinsic = y.integer("estimate_extrinsic");
   if (o.estimate_extrinsic != 2 || y.has("extrinsicRotation"))

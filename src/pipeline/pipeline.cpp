@@ -1,5 +1,7 @@
 #include "td_vio/pipeline/pipeline.h"
 
+#include "td_vio/pipeline/initializer_feed.h"
+
 #include <algorithm>
 #include <memory>
 #include <sstream>
@@ -123,156 +125,59 @@ InitializerFn delayedInitializer(InitializerFn init, double delay_s) {
 }
 
 InitializerFn visualInertialInitializer(const InitializerOptions& options) {
-  auto init = std::make_shared<Initializer>(options);
+  auto feed = std::make_shared<InitializerFeed>(options);
   auto fed_frames = std::make_shared<double>(-1e300);
   auto fed_imu = std::make_shared<double>(-1e300);
-  return [init, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
+  return [feed, fed_frames, fed_imu](const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
                                      InitialState* out, InitializerReport* report) {
     // A new stream: the IMU jumped back (by the monitor's rule, on which the
     // pipeline restarted its buffer) or the frames went back. Start from nothing.
     if ((!imu.empty() && ImuStreamMonitor::isJumpBack(imu.back().t, *fed_imu)) ||
         (!frames.empty() && frames.back().stamp < *fed_frames)) {
-      init->reset();
+      feed->reset();
       *fed_frames = *fed_imu = -1e300;
     }
+    bool new_stream = false;
+    std::string message;
     for (const ImuSample& s : imu.samples())
       if (s.t > *fed_imu) {
-        init->addImu(s);
+        feed->addImu(s, &new_stream, &message);
         *fed_imu = s.t;
       }
-    // The initialiser's own options: it widens the offset search for large offsets.
-    const InitializerOptions& o = init->options();
-    const double imu_span_to_join = o.imuSpanToJoin();
-    bool added = false;
     for (const TrackedFrame& f : frames)
-      if (f.stamp > *fed_frames && !imu.empty() && imu.back().t >= f.stamp + imu_span_to_join) {
-        init->addFrame(f);
+      if (f.stamp > *fed_frames) {
+        feed->addFrame(f);
         *fed_frames = f.stamp;
-        added = true;
       }
-    if (!added) {  // nothing new to try: the last attempt's reason stands
-      if (!init->windowFull())
-        report->why_not =
-            "collecting frames (" + std::to_string(init->windowSize()) + "/" + std::to_string(o.window_size) + ")";
-      else
-        report->why_not = init->lastRefusal().empty() ? "waiting for IMU past the newest frame" : init->lastRefusal();
-      return false;
-    }
-    // Also before the window is full: a start from rest needs no full window.
-    if (init->tryInitialize(out, &report->why_not)) {
-      init->reset();
-      return true;
-    }
-    report->notices = init->takeNotices();
-    return false;
+    return feed->poll(out, report);
   };
 }
 
-Pipeline::Pipeline(const std::string& config_path) {
-  tracker_ = std::make_unique<FeatureTracker>(TrackerOptions::load(config_path), loadCamera(config_path));
-  estimator_ = std::make_unique<Estimator>(EstimatorOptions::load(config_path));
-}
+Pipeline::Pipeline(const std::string& config_path)
+    : tracker_(std::make_unique<FeatureTracker>(TrackerOptions::load(config_path), loadCamera(config_path))),
+      driver_(EstimatorOptions::load(config_path)) {}
 
+// The driver's events say nothing offline that its stats and messages do not.
 ImuPushResult Pipeline::addImu(const ImuSample& s) {
-  const double newest = estimator_->imu().empty() ? NAN : estimator_->imu().back().t;
-  ImuPushResult r = estimator_->addImu(s);
-  std::string message;
-  const bool jumped = imu_monitor_.onImu(s, r, newest, estimator_->initialized(), &message);
-  if (!message.empty()) note(message);
-  if (jumped) {
-    restart(message, true);
-    r = estimator_->addImu(s);
-  }
+  const ImuPushResult r = driver_.addImu(s);
+  driver_.takeEvents();
   return r;
-}
-
-void Pipeline::restart(const std::string& why, bool fresh_imu) {
-  if (estimator_->initialized()) {
-    ++stats_.resets;
-    stats_.reset_reasons.push_back(why);
-  }
-  if (fresh_imu)
-    estimator_ = std::make_unique<Estimator>(estimator_->options());
-  else
-    estimator_->reset(why);
-  init_frames_.clear();
-  queue_.clear();
 }
 
 void Pipeline::addImage(const cv::Mat& image, double stamp) { addTrackedFrame(tracker_->track(image, stamp)); }
 
 void Pipeline::addTrackedFrame(const TrackedFrame& f) {
   if (f.restart) {
-    note("image stream jumped (gap or time going back) at " + std::to_string(f.stamp) + ": tracking restarted");
-    restart("image stream jumped", false);
+    driver_.notice("image stream jumped (gap or time going back) at " + std::to_string(f.stamp) +
+                   ": tracking restarted");
+    driver_.restart("image stream jumped");
   }
-  if (f.publish) addFeatures(f);
-}
-
-void Pipeline::addFeatures(const TrackedFrame& frame) {
-  ++stats_.frames_in;
-  queue_.push_back(frame);
+  if (f.publish) driver_.addFrame(f);
 }
 
 std::vector<EstimatorOutput> Pipeline::poll() {
-  std::vector<EstimatorOutput> outputs;
-  while (!queue_.empty()) {
-    const TrackedFrame& f = queue_.front();
-    if (!estimator_->initialized()) {
-      if (estimator_->imu().empty()) {
-        // Images before any IMU: kept for a while (the IMU driver may start
-        // later), not without bound.
-        if (queue_.size() > 100) {
-          ++stats_.frames_without_imu;
-          queue_.pop_front();
-        }
-        break;
-      }
-      if (f.stamp < estimator_->imu().front().t) {
-        if (stats_.frames_without_imu++ == 0) note("frames before the first IMU reading are dropped");
-        queue_.pop_front();
-        continue;
-      }
-      // The initialiser needs IMU past the frame as well.
-      if (estimator_->imu().back().t < f.stamp + 0.3) break;
-      init_frames_.push_back(f);
-      queue_.pop_front();
-      if (init_frames_.size() > 60) init_frames_.erase(init_frames_.begin());
-      InitialState init;
-      InitializerReport report;
-      if (init_ && init_(init_frames_, estimator_->imu(), &init, &report)) {
-        estimator_->initialize(init, init_frames_);
-        if (estimator_->initialized()) {
-          init_frames_.clear();
-          last_init_why_.clear();
-        } else {
-          last_init_why_ = "estimator refused the initial state: " + estimator_->failureReason();
-        }
-      } else {
-        for (const std::string& n : report.notices) note(n);
-        last_init_why_ = report.why_not;
-      }
-      continue;
-    }
-    EstimatorOutput out;
-    const FrameOutcome outcome = estimator_->processFrame(f, &out);
-    if (outcome == FrameOutcome::kWaitingForImu || outcome == FrameOutcome::kNotInitialized) break;
-    const double stamp = f.stamp;
-    queue_.pop_front();
-    std::string message;
-    if (imu_monitor_.onFrame(stamp, estimator_->initialized(), estimator_->failureReason(), &message)) note(message);
-    if (outcome == FrameOutcome::kFailedAndReset) {
-      ++stats_.resets;
-      stats_.reset_reasons.push_back(estimator_->failureReason());
-      continue;
-    }
-    if (outcome == FrameOutcome::kNotNewer) {
-      ++stats_.frames_not_newer;
-      continue;
-    }
-    ++stats_.frames_estimated;
-    outputs.push_back(out);
-  }
+  std::vector<EstimatorOutput> outputs = driver_.poll();
+  driver_.takeEvents();
   return outputs;
 }
 

@@ -128,11 +128,7 @@ RunArguments parseRunArguments(const std::vector<std::string>& argv) {
 
 EstimatorOptions runEstimatorOptions(const RunOptions& run, const EstimatorOptions& from_yaml) {
   EstimatorOptions eo = from_yaml;
-  if (!run.realtime) {
-    // Deterministic: the same result on any machine load.
-    eo.max_solver_time = 1e6;
-    eo.num_threads = 1;
-  }
+  if (!run.realtime) eo.setDeterministic();
   if (run.td_mode == RunOptions::TdMode::kSingle) eo.single_td = true;
   if (run.td_mode == RunOptions::TdMode::kOff) eo.estimate_td = false;
   return eo;
@@ -144,13 +140,12 @@ double runInitialTd(const EstimatorOptions& eo) {
 
 InitializerFn runInitializer(const RunOptions& run, const EstimatorOptions& eo,
                              const std::vector<GroundTruthState>& gt) {
-  const double td0 = runInitialTd(eo);
   InitializerFn init;
   if (run.init == RunOptions::InitMode::kGroundTruth) {
-    init = groundTruthInitializer(gt, eo.num_keyframes + eo.num_recent, td0, eo.R_b_c, eo.p_b_c, eo.g_norm);
+    init = groundTruthInitializer(gt, eo.num_keyframes + eo.num_recent, runInitialTd(eo), eo.R_b_c, eo.p_b_c,
+                                  eo.g_norm);
   } else {
     InitializerOptions io = InitializerOptions::load(run.config_path);
-    io.td_initial = td0;
     if (run.realtime) io.setLiveTimeLimits();
     init = visualInertialInitializer(io);
   }

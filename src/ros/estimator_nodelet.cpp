@@ -1,4 +1,5 @@
-// td_vio/EstimatorNodelet: a thin adapter over the core Estimator.
+// td_vio/EstimatorNodelet: a thin adapter over the core EstimatorDriver
+// (estimator_driver.h), which td_vio_run drives as well.
 // Subscribes to
 //   IMU (imu_topic of the YAML), features (td_vio's tracker, zero-copy, or
 //   VINS-Mono's PointCloud from any front end: feature_input.h), the
@@ -20,6 +21,8 @@
 // trajectory.tum, td_bias.csv, timing.csv in output_path (YAML, or
 // ~output_path). dynamic_reconfigure (cfg/Estimator.cfg) changes sigma_o, the
 // window sizes, estimate_td, solver limits and keyframe parallax on the next frame.
+// ~deterministic (default false): iteration limits only and one solver
+// thread, as td_vio_run: the same estimates on any machine load (tests).
 
 #include "td_vio/EstimatorConfig.h"
 #include "td_vio/InitialStateMsg.h"
@@ -27,7 +30,7 @@
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/imu/state_prediction.h"
 #include "td_vio/io/trajectory_writer.h"
-#include "td_vio/pipeline/imu_stream_monitor.h"
+#include "td_vio/pipeline/estimator_driver.h"
 #include "td_vio/ros/estimator_messages.h"
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/feature_input.h"
@@ -46,7 +49,6 @@
 #include <std_msgs/Bool.h>
 #include <tf2_ros/transform_broadcaster.h>
 
-#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -89,7 +91,9 @@ class EstimatorNodelet : public nodelet::Nodelet {
     });
     if (!ok) return;
     pnh.param("output_path", output_path, output_path);
-    estimator_ = std::make_unique<Estimator>(options_);
+    pnh.param("deterministic", deterministic_, false);
+    if (deterministic_) options_.setDeterministic();
+    driver_ = std::make_unique<EstimatorDriver>(options_);
     try {
       writer_ = std::make_unique<TrajectoryWriter>(output_path);
     } catch (const std::exception& e) {
@@ -141,11 +145,12 @@ class EstimatorNodelet : public nodelet::Nodelet {
 
   void onReconfigure(const EstimatorConfig& c) {
     std::lock_guard<std::mutex> lock(mutex_);
-    estimator_->setSigmaO(c.sigma_o);
-    estimator_->setWindowSizes(c.num_keyframes, c.num_recent_frames);
-    estimator_->setEstimateTd(c.estimate_td);
-    estimator_->setSolverLimits(c.max_num_iterations, c.max_solver_time);
-    estimator_->setKeyframeParallax(c.keyframe_parallax);
+    Estimator& estimator = driver_->estimator();
+    estimator.setSigmaO(c.sigma_o);
+    estimator.setWindowSizes(c.num_keyframes, c.num_recent_frames);
+    estimator.setEstimateTd(c.estimate_td);
+    estimator.setSolverLimits(c.max_num_iterations, deterministic_ ? options_.max_solver_time : c.max_solver_time);
+    estimator.setKeyframeParallax(c.keyframe_parallax);
     NODELET_INFO("reconfigured: sigma_o %g, window %d + %d, td %s, %d iterations / %.0f ms, parallax %.1f px",
                  c.sigma_o, c.num_keyframes, c.num_recent_frames, c.estimate_td ? "estimated" : "fixed",
                  c.max_num_iterations, 1e3 * c.max_solver_time, c.keyframe_parallax);
@@ -154,116 +159,78 @@ class EstimatorNodelet : public nodelet::Nodelet {
   void onImu(const sensor_msgs::ImuConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
     const ImuSample s = ros_adapter::fromRos(*msg);
-    const double newest = estimator_->imu().empty() ? NAN : estimator_->imu().back().t;
-    ImuPushResult r = estimator_->addImu(s);
-    std::string message;
-    const bool jumped = imu_monitor_.onImu(s, r, newest, estimator_->initialized(), &message);
-    if (!message.empty() && !jumped) NODELET_WARN("%s", message.c_str());
-    if (jumped) {
-      // A new stream (looped bag, restarted driver): nothing of the old one
-      // is kept, the IMU buffer included.
-      restart(message);
-      estimator_ = std::make_unique<Estimator>(estimator_->options());
-      recent_.clear();
-      image_stamps_.clear();
-      r = estimator_->addImu(s);
-    }
+    const ImuPushResult r = driver_->addImu(s);
     if (!accepted(r)) {
+      handleEvents();
       int skipped = 0;
       if (imu_log_.pass(toString(r), &skipped))
         NODELET_WARN("IMU reading at %.6f %s (%d more since the last report)", s.t, toString(r), skipped);
       return;
     }
     propagate(s);
-    processQueue();
+    poll();
   }
 
   void onFrame(const TrackedFrame& f, const ros::Time& image_stamp) {
     std::lock_guard<std::mutex> lock(mutex_);
-    recent_.push_back(f);
+    driver_->addFrame(f);
+    // Only the stamps of the driver's recent frames (none from before a jump back).
+    image_stamps_.erase(image_stamps_.upper_bound(f.stamp), image_stamps_.end());
     image_stamps_[f.stamp] = image_stamp;
-    // Enough for the initialiser's window (and the pixels of keyframe_point).
-    while (recent_.size() > 100) recent_.pop_front();
-    image_stamps_.erase(image_stamps_.begin(), image_stamps_.lower_bound(recent_.front().stamp));
-    if (estimator_->initialized()) {
-      queue_.push_back(f);
-      processQueue();
-    } else {
-      start();
-    }
+    image_stamps_.erase(image_stamps_.begin(), image_stamps_.lower_bound(driver_->oldestRecentStamp()));
+    poll();
   }
 
   void onInitialState(const InitialStateMsg::ConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (estimator_->initialized()) return;
-    pending_init_ = msg;
-    start();
+    if (driver_->estimator().initialized()) return;
+    try {
+      driver_->offerInitialState(ros_adapter::fromInitialStateMsg(*msg));
+    } catch (const std::invalid_argument& e) {
+      NODELET_ERROR("initial state rejected: %s", e.what());
+      requestInitialState();
+      return;
+    }
+    poll();
   }
 
   void onRestart(const std_msgs::BoolConstPtr& msg) {
     if (!msg->data) return;
     std::lock_guard<std::mutex> lock(mutex_);
-    restart("the image stream jumped (/feature_tracker/restart)");
-    recent_.clear();
-    image_stamps_.clear();
+    driver_->restart("the image stream jumped (/feature_tracker/restart)");
+    handleEvents();
   }
 
-  // Starts the window from the initialiser's state once its frames are here.
-  void start() {
-    if (!pending_init_ || recent_.empty()) return;
-    InitialState init;
-    try {
-      init = ros_adapter::fromInitialStateMsg(*pending_init_);
-    } catch (const std::invalid_argument& e) {
-      NODELET_ERROR("initial state rejected: %s", e.what());
-      pending_init_.reset();
-      requestInitialState();
-      return;
-    }
-    if (init.stamps.empty() || recent_.back().stamp < init.stamps.back()) return;  // frames still coming
-    estimator_->initialize(init, std::vector<TrackedFrame>(recent_.begin(), recent_.end()));
-    pending_init_.reset();
-    if (!estimator_->initialized()) {
-      NODELET_WARN("initial state not usable (%s): asking for another", estimator_->failureReason().c_str());
-      requestInitialState();
-      return;
-    }
-    NODELET_INFO("estimating from %.3f: td %+.1f ms, %zu frames in the window", init.stamps.back(), 1e3 * init.td,
-                 estimator_->windowSize());
-    queue_.clear();
-    for (const TrackedFrame& f : recent_)
-      if (f.stamp > init.stamps.back()) queue_.push_back(f);
-    processQueue();
+  void poll() {
+    driver_->poll([this](const EstimatorOutput& out) { publish(out); });
+    handleEvents();
   }
 
-  void processQueue() {
-    while (!queue_.empty() && estimator_->initialized()) {
-      EstimatorOutput out;
-      const FrameOutcome outcome = estimator_->processFrame(queue_.front(), &out);
-      if (outcome == FrameOutcome::kWaitingForImu || outcome == FrameOutcome::kNotInitialized) return;
-      const double stamp = queue_.front().stamp;
-      queue_.pop_front();
-      std::string message;
-      if (imu_monitor_.onFrame(stamp, estimator_->initialized(), estimator_->failureReason(), &message))
-        NODELET_WARN("%s", message.c_str());
-      if (outcome == FrameOutcome::kFailedAndReset) {
-        restart("estimator failure: " + estimator_->failureReason());
-        return;
+  // What the driver did, in the log and on the initialiser's reset topic.
+  void handleEvents() {
+    for (const DriverEvent& e : driver_->takeEvents()) {
+      switch (e.kind) {
+        case DriverEvent::Kind::kNotice:
+          NODELET_WARN("%s", e.text.c_str());
+          break;
+        case DriverEvent::Kind::kRestart:
+          NODELET_WARN("%s: resetting and initialising again", e.text.c_str());
+          propagating_ = false;
+          // The next initialisation starts a new world frame: the old path
+          // does not continue in it (and is not kept without bound over restarts).
+          path_.poses.clear();
+          break;
+        case DriverEvent::Kind::kStarted:
+          NODELET_INFO("%s", e.text.c_str());
+          break;
+        case DriverEvent::Kind::kInitialStateRefused:
+          NODELET_WARN("initial state not usable (%s): asking for another", e.text.c_str());
+          break;
+        case DriverEvent::Kind::kRequestInitialState:
+          requestInitialState();
+          break;
       }
-      if (outcome == FrameOutcome::kEstimated) publish(out);  // kNotNewer: nothing estimated
     }
-  }
-
-  void restart(const std::string& why) {
-    NODELET_WARN("%s: resetting and initialising again", why.c_str());
-    estimator_->reset(why);
-    queue_.clear();
-    pending_init_.reset();
-    propagating_ = false;
-    // The next initialisation starts a new world frame: the old path does
-    // not continue in it (and is not kept without bound over restarts).
-    path_.poses.clear();
-    requestInitialState();
   }
 
   void requestInitialState() {
@@ -308,15 +275,15 @@ class EstimatorNodelet : public nodelet::Nodelet {
         visualization_msgs::MarkerArray::ConstPtr(ros_adapter::cameraFrustum(t, p_w_c, q_w_c, frustum_size_)));
     extrinsic_pub_.publish(nav_msgs::Odometry::ConstPtr(
         ros_adapter::toOdometry(t, out.p_b_c, q_b_c, Eigen::Vector3d::Zero(), "camera")));
-    TimeOffsetStamped::Ptr td = ros_adapter::toTimeOffset(out.stamp, out.td, estimator_->options().sigma_o);
+    TimeOffsetStamped::Ptr td = ros_adapter::toTimeOffset(out.stamp, out.td, driver_->estimator().options().sigma_o);
     td->header.stamp = imageStamp(out.stamp);
     td_pub_.publish(TimeOffsetStamped::ConstPtr(td));
     tf_.sendTransform(transform(t, "world", "body", out.p_w_b_corrected, out.q_w_b_corrected));
     tf_.sendTransform(transform(t, "body", "camera", out.p_b_c, q_b_c));
 
-    const std::vector<WindowFrameState> window = estimator_->window();
+    const std::vector<WindowFrameState> window = driver_->estimator().window();
     key_poses_pub_.publish(visualization_msgs::Marker::ConstPtr(ros_adapter::windowPoses(t, window)));
-    const std::map<int, Eigen::Vector3d> landmarks = estimator_->landmarks();
+    const std::map<int, Eigen::Vector3d> landmarks = driver_->estimator().landmarks();
     if (point_cloud_pub_.getNumSubscribers() > 0) {
       std::vector<Eigen::Vector3d> pts;
       for (const auto& [id, p] : landmarks) pts.push_back(p);
@@ -324,14 +291,14 @@ class EstimatorNodelet : public nodelet::Nodelet {
     }
     if (history_cloud_pub_.getNumSubscribers() > 0) {
       std::vector<Eigen::Vector3d> pts;
-      for (const auto& [id, p] : estimator_->retiredLandmarks()) pts.push_back(p);
+      for (const auto& [id, p] : driver_->estimator().retiredLandmarks()) pts.push_back(p);
       history_cloud_pub_.publish(sensor_msgs::PointCloud::ConstPtr(ros_adapter::landmarkCloud(t, pts)));
     }
     publishKeyframe(window, landmarks);
     if (writer_) {
       try {
-        writer_->write(out, RunHealth{estimator_->imu().size(), queue_.size()});
-        if (estimator_->options().estimate_extrinsic != 0) writer_->writeExtrinsic(out);
+        writer_->write(out, RunHealth{driver_->estimator().imu().size(), driver_->framesQueued()});
+        if (driver_->estimator().options().estimate_extrinsic != 0) writer_->writeExtrinsic(out);
       } catch (const std::exception& e) {
         NODELET_ERROR_THROTTLE(10.0, "%s", e.what());
       }
@@ -340,7 +307,7 @@ class EstimatorNodelet : public nodelet::Nodelet {
     // imu_propagate restarts from this state (IMU time t_k) over the readings after it.
     last_ = out;
     propagating_ = false;
-    const ImuBuffer& imu = estimator_->imu();
+    const ImuBuffer& imu = driver_->estimator().imu();
     if (!imu.empty() && imu.front().t <= out.stamp && imu.back().t >= out.stamp) {
       delta_ = ImuDelta::start(imu.interpolate(out.stamp));
       propagating_ = true;
@@ -360,12 +327,11 @@ class EstimatorNodelet : public nodelet::Nodelet {
         ros_adapter::toOdometry(kf.stamp, kf.p_w_b_corrected, kf.q_w_b_corrected, kf.state.v_w_b, "body");
     pose->header.stamp = imageStamp(kf.stamp);
     keyframe_pose_pub_.publish(nav_msgs::Odometry::ConstPtr(pose));
-    for (const TrackedFrame& f : recent_)
-      if (f.stamp == kf.stamp) {
-        sensor_msgs::PointCloud::Ptr points = ros_adapter::keyframePoints(kf.stamp, kf, f, landmarks);
-        points->header.stamp = pose->header.stamp;
-        keyframe_point_pub_.publish(sensor_msgs::PointCloud::ConstPtr(points));
-      }
+    if (const TrackedFrame* f = driver_->recentFrame(kf.stamp)) {
+      sensor_msgs::PointCloud::Ptr points = ros_adapter::keyframePoints(kf.stamp, kf, *f, landmarks);
+      points->header.stamp = pose->header.stamp;
+      keyframe_point_pub_.publish(sensor_msgs::PointCloud::ConstPtr(points));
+    }
   }
 
   // The received stamp of the image at t (seconds), or t itself.
@@ -375,22 +341,19 @@ class EstimatorNodelet : public nodelet::Nodelet {
   }
 
   EstimatorOptions options_;
-  std::unique_ptr<Estimator> estimator_;
+  std::unique_ptr<EstimatorDriver> driver_;
   std::unique_ptr<TrajectoryWriter> writer_;
   std::mutex mutex_;
   boost::recursive_mutex reconfigure_mutex_;
   std::unique_ptr<dynamic_reconfigure::Server<EstimatorConfig>> reconfigure_;
-  std::deque<TrackedFrame> recent_;  // received frames (initialisation, keyframe pixels)
   // Their images' stamps as received: messages stamped with an image's time
   // carry it to the nanosecond (a pose graph pairs them with the image by
   // stamp; through double seconds it moves by up to 0.1 us).
   std::map<double, ros::Time> image_stamps_;
-  std::deque<TrackedFrame> queue_;   // waiting for the estimator (IMU not there yet)
-  InitialStateMsg::ConstPtr pending_init_;
   double last_keyframe_stamp_ = -1.0;
   double frustum_size_ = 0.4;
+  bool deterministic_ = false;
   bool propagating_ = false;
-  ImuStreamMonitor imu_monitor_;
   ros_adapter::KeyedThrottle imu_log_{2.0};
   EstimatorOutput last_;
   ImuDelta delta_;

@@ -6,6 +6,8 @@
 #include "td_vio/ros/feature_conversions.h"
 #include "td_vio/ros/initial_state_conversions.h"
 
+#include "wait_for.h"
+
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <rosbag/bag.h>
@@ -19,19 +21,11 @@
 #include <vector>
 
 using namespace td_vio;
+using ros_test::waitFor;
 
 namespace {
 
 const std::string kBag = TD_VIO_SOURCE_DIR "/../shared/data/euroc_imu_april/april_c+60.bag";
-
-bool waitFor(const std::function<bool()>& done, double seconds) {
-  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (ros::ok() && ros::WallTime::now() < end) {
-    if (done()) return true;
-    ros::WallDuration(0.02).sleep();
-  }
-  return done();
-}
 
 struct Stream {
   std::vector<sensor_msgs::Imu> imu;

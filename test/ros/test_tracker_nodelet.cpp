@@ -4,6 +4,8 @@
 #include "td_vio/io/euroc_csv.h"
 
 #include <cv_bridge/cv_bridge.h>
+#include "wait_for.h"
+
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -18,6 +20,7 @@
 #include <sstream>
 
 using namespace td_vio;
+using ros_test::waitFor;
 
 namespace {
 
@@ -37,15 +40,6 @@ void parseAddress(const std_msgs::String& s, std::map<uint64_t, uint64_t>* out, 
   in >> stamp >> address;
   std::lock_guard<std::mutex> lock(*m);
   (*out)[stamp] = address;
-}
-
-bool waitFor(const std::function<bool()>& done, double seconds) {
-  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (ros::ok() && ros::WallTime::now() < end) {
-    if (done()) return true;
-    ros::WallDuration(0.02).sleep();
-  }
-  return done();
 }
 
 }  // namespace

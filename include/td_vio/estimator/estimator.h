@@ -148,6 +148,12 @@ struct EstimatorOptions {
   // td_anchor_sigma, prior_landmarks, marginalize_ended_tracks,
   // onset_td_searches.
   static EstimatorOptions load(const std::string& yaml_path);
+  // Iteration limits only and one solver thread: the same result on any
+  // machine load (td_vio_run, the tests, the nodelet's ~deterministic).
+  void setDeterministic() {
+    max_solver_time = 1e6;
+    num_threads = 1;
+  }
   // Every field as the run uses it, in the YAML load reads (VINS-Mono's and
   // td_vio's keys under their names, the fields without a key under the
   // field's name); std::runtime_error naming the path when it cannot be written.

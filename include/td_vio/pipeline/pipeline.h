@@ -1,12 +1,13 @@
 #pragma once
 // Tracker -> initialiser -> estimator in one process, in time order, without
-// ROS: what td_vio_run and the regression tests drive. ROS-free.
+// ROS: the tracker and the estimator driver (estimator_driver.h) with its
+// own initialiser; what td_vio_run and the regression tests drive. ROS-free.
 
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/frontend/feature_tracker.h"
 #include "td_vio/initialization/initializer.h"
 #include "td_vio/io/euroc_csv.h"
-#include "td_vio/pipeline/imu_stream_monitor.h"
+#include "td_vio/pipeline/estimator_driver.h"
 
 #include <cmath>
 #include <deque>
@@ -16,18 +17,6 @@
 #include <vector>
 
 namespace td_vio {
-
-// Why an initialiser has not started yet, and what it changed that is worth
-// a message of its own (e.g. a widened offset search), each notice once.
-struct InitializerReport {
-  std::string why_not;
-  std::vector<std::string> notices;
-};
-
-// Builds an initial state from buffered frames and IMU; false (with the
-// report filled) when it cannot yet.
-using InitializerFn = std::function<bool(const std::vector<TrackedFrame>& frames, const ImuBuffer& imu,
-                                         InitialState* out, InitializerReport* report)>;
 
 // Initial state from ground truth (benchmarks and tests of the estimator
 // alone): the states of the last `frames` frames at their stamps, td from
@@ -67,40 +56,28 @@ AteResult absoluteTrajectoryError(const std::vector<EstimatorOutput>& outputs, c
 // alignment) fed incrementally with the pipeline's frames and IMU.
 InitializerFn visualInertialInitializer(const InitializerOptions& options);
 
-struct PipelineStats {
-  int frames_in = 0;
-  int frames_estimated = 0;
-  int resets = 0;  // times the estimate started over (failure or stream jump)
-  std::vector<std::string> reset_reasons;
-  int frames_without_imu = 0;  // dropped: older than the first IMU reading
-  int frames_not_newer = 0;    // dropped by the estimator: not after its newest frame (a repeated stamp)
-  // What happened to the input that a user should hear about (gaps and
-  // their outcome, time jumps, dropped frames), in order.
-  std::vector<std::string> messages;
-};
-
 class Pipeline {
  public:
   explicit Pipeline(const std::string& config_path);
 
-  void setInitializer(InitializerFn init) { init_ = std::move(init); }
-  const InitializerFn& initializer() const { return init_; }
+  void setInitializer(InitializerFn init) { driver_.setInitializer(std::move(init)); }
+  const InitializerFn& initializer() const { return driver_.initializer(); }
   // Replaces the estimator's options (before any data).
-  void setEstimatorOptions(const EstimatorOptions& o) { estimator_ = std::make_unique<Estimator>(o); }
-  Estimator& estimator() { return *estimator_; }
+  void setEstimatorOptions(const EstimatorOptions& o) { driver_.setEstimatorOptions(o); }
+  Estimator& estimator() { return driver_.estimator(); }
   const FeatureTracker& tracker() const { return *tracker_; }
-  const PipelineStats& stats() const { return stats_; }
+  const PipelineStats& stats() const { return driver_.stats(); }
   // While not initialised: why the initialiser has not started yet.
-  const std::string& initializerReason() const { return last_init_why_; }
+  const std::string& initializerReason() const { return driver_.initializerReason(); }
   // Frames waiting for IMU or for the initialiser to take them.
-  size_t framesQueued() const { return queue_.size(); }
+  size_t framesQueued() const { return driver_.framesQueued(); }
 
   // A reading far older than the newest (the stream jumped back) restarts
   // everything and starts the new stream with it.
   ImuPushResult addImu(const ImuSample& s);
   // An image (tracked here) or an external front end's features.
   void addImage(const cv::Mat& image, double stamp);
-  void addFeatures(const TrackedFrame& frame);
+  void addFeatures(const TrackedFrame& frame) { driver_.addFrame(frame); }
   // A frame from a tracker run elsewhere (e.g. in another thread, with the
   // same options): a restart resets as addImage does, unpublished frames are
   // only counted.
@@ -110,18 +87,8 @@ class Pipeline {
   std::vector<EstimatorOutput> poll();
 
  private:
-  void note(const std::string& message) { stats_.messages.push_back(message); }
-  // Starts over: frames and (with fresh_imu) the IMU buffer are dropped.
-  void restart(const std::string& why, bool fresh_imu);
-
   std::unique_ptr<FeatureTracker> tracker_;
-  std::unique_ptr<Estimator> estimator_;
-  InitializerFn init_;
-  std::deque<TrackedFrame> queue_;         // waiting for IMU
-  std::vector<TrackedFrame> init_frames_;  // collected for the initialiser
-  PipelineStats stats_;
-  std::string last_init_why_;
-  ImuStreamMonitor imu_monitor_;
+  EstimatorDriver driver_;
 };
 
 }  // namespace td_vio
