@@ -6,7 +6,6 @@ initialiser must take the PointCloud on their own (~feature_source); poses, TF a
 the ATE must come out as the offline runner's do on the same bag (td_vio_run:
 first estimate 2.50 s after the first image, ATE 0.013 m, coverage 0.948)."""
 import os
-import sys
 import unittest
 
 import numpy as np
@@ -14,8 +13,7 @@ import rospy
 import rostest
 import tf2_ros
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from vio_launch_checks import EstimatorRecorder, ate_rmse  # noqa: E402
+from vio_launch_checks import EstimatorRecorder, ate_rmse
 
 
 class AprilFeatureBagTest(unittest.TestCase):

@@ -10,7 +10,6 @@ image topic) holds its contract. With
 ~plain_nodes (euroc.launch use_nodelets:=false) the same graph runs as three
 processes, which is checked instead of the copies."""
 import os
-import sys
 import unittest
 from xmlrpc.client import ServerProxy
 
@@ -25,8 +24,7 @@ from sensor_msgs.msg import PointCloud
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from vio_launch_checks import EstimatorRecorder, PoseGraphProbe, ate_rmse, read_vins_yaml  # noqa: E402
+from vio_launch_checks import EstimatorRecorder, PoseGraphProbe, ate_rmse, read_vins_yaml
 
 
 class EurocLaunchTest(unittest.TestCase):

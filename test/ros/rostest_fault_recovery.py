@@ -3,7 +3,6 @@
 The estimator must notice (not drift on silently), ask the initialiser for a
 new state, initialise again and go on publishing an accurate pose."""
 import os
-import sys
 import threading
 import time
 import unittest
@@ -14,8 +13,7 @@ import rospy
 import rostest
 from std_msgs.msg import Bool
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from vio_launch_checks import EstimatorRecorder, ate_rmse  # noqa: E402
+from vio_launch_checks import EstimatorRecorder, ate_rmse
 
 
 class FaultRecoveryTest(unittest.TestCase):

@@ -3,7 +3,6 @@
 Each fault must be named in the log, none may stop the estimate, and the
 loop back to the bag's start must restart everything and estimate again."""
 import os
-import sys
 import threading
 import unittest
 
@@ -12,8 +11,7 @@ import rospy
 import rostest
 from rosgraph_msgs.msg import Log
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from vio_launch_checks import EstimatorRecorder, ate_rmse  # noqa: E402
+from vio_launch_checks import EstimatorRecorder, ate_rmse
 
 
 class InputFaultsTest(unittest.TestCase):

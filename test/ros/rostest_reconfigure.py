@@ -3,7 +3,6 @@
 shrinks from 8 + 3 to 4 + 2 frames and grows back; the window poses follow on
 the next frames and the estimator goes on without a reset."""
 import os
-import sys
 import time
 import unittest
 
@@ -12,8 +11,7 @@ import rospy
 import rostest
 from dynamic_reconfigure.client import Client
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from vio_launch_checks import EstimatorRecorder, ate_rmse  # noqa: E402
+from vio_launch_checks import EstimatorRecorder, ate_rmse
 
 
 class ReconfigureTest(unittest.TestCase):

@@ -15,9 +15,7 @@ import rospkg
 import rospy
 import rostest
 
-import sys  # noqa: E402
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from vio_launch_checks import EstimatorRecorder  # noqa: E402
+from vio_launch_checks import EstimatorRecorder
 
 
 def free_display():
