@@ -45,6 +45,7 @@ add_library(td_vio_core
   src/imu/propagation_cache.cpp
   src/camera/camera_model.cpp
   src/frontend/feature_tracker.cpp
+  src/frontend/feature_detection.cpp
   src/frontend/feature_motion.cpp
   src/config/yaml_reader.cpp
   src/config/vins_config.cpp

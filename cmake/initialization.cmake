@@ -2,6 +2,7 @@
 # visual-inertial alignment (core, ROS-free), its nodelet, tools and tests.
 add_library(td_vio_initialization
   src/initialization/sfm.cpp
+  src/initialization/sfm_bundle_adjustment.cpp
   src/initialization/time_offset_search.cpp
   src/initialization/extrinsic_rotation_calibration.cpp
   src/initialization/visual_inertial_alignment.cpp
