@@ -1,9 +1,6 @@
 #include "td_vio/ros/imu_conversions.h"
 
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
-
-#include <stdexcept>
+#include "td_vio/ros/bag_topic.h"
 
 namespace td_vio {
 namespace ros_adapter {
@@ -18,24 +15,7 @@ ImuSample fromRos(const sensor_msgs::Imu& msg) {
 }
 
 std::vector<ImuSample> readImuFromBag(const std::string& bag_path, const std::string& topic) {
-  rosbag::Bag bag;
-  try {
-    bag.open(bag_path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
-    throw std::runtime_error(bag_path + ": cannot open bag: " + e.what());
-  }
-  rosbag::View view(bag, rosbag::TopicQuery(topic));
-  if (view.size() == 0) throw std::runtime_error(bag_path + ": no messages on topic '" + topic + "'");
-  std::vector<ImuSample> out;
-  out.reserve(view.size());
-  for (const rosbag::MessageInstance& m : view) {
-    sensor_msgs::Imu::ConstPtr imu = m.instantiate<sensor_msgs::Imu>();
-    if (!imu)
-      throw std::runtime_error(bag_path + ": topic '" + topic + "' holds " + m.getDataType() +
-                               ", expected sensor_msgs/Imu");
-    out.push_back(fromRos(*imu));
-  }
-  return out;
+  return readTopicFromBag<sensor_msgs::Imu>(bag_path, topic, [](const sensor_msgs::Imu& m) { return fromRos(m); });
 }
 
 }  // namespace ros_adapter

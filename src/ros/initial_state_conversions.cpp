@@ -1,9 +1,8 @@
 #include "td_vio/ros/initial_state_conversions.h"
 
+#include "td_vio/ros/bag_topic.h"
 #include "td_vio/ros/feature_conversions.h"
 
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
 #include <sensor_msgs/PointCloud.h>
 
 #include <cmath>
@@ -103,25 +102,11 @@ InitialState fromInitialStateMsg(const InitialStateMsg& m) {
 }
 
 std::vector<TrackedFrame> readFeaturesFromBag(const std::string& bag_path, const std::string& topic) {
-  rosbag::Bag bag;
-  try {
-    bag.open(bag_path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
-    throw std::runtime_error(bag_path + ": cannot open bag: " + e.what());
-  }
-  rosbag::View view(bag, rosbag::TopicQuery(topic));
-  if (view.size() == 0) throw std::runtime_error(bag_path + ": no messages on topic '" + topic + "'");
-  std::vector<TrackedFrame> out;
-  for (const rosbag::MessageInstance& mi : view) {
-    sensor_msgs::PointCloud::ConstPtr pc = mi.instantiate<sensor_msgs::PointCloud>();
-    if (!pc)
-      throw std::runtime_error(bag_path + ": topic '" + topic + "' holds " + mi.getDataType() +
-                               ", expected sensor_msgs/PointCloud");
-    TrackedFrame f = fromPointCloud(*pc);
+  return readTopicFromBag<sensor_msgs::PointCloud>(bag_path, topic, [](const sensor_msgs::PointCloud& m) {
+    TrackedFrame f = fromPointCloud(m);
     f.publish = true;
-    out.push_back(std::move(f));
-  }
-  return out;
+    return f;
+  });
 }
 
 }  // namespace ros_adapter
