@@ -316,6 +316,10 @@ std::vector<WindowFrameState> Estimator::window() const {
   return out;
 }
 
+std::shared_ptr<const Preintegration> Estimator::preintegrationInto(size_t k) const {
+  return k > 0 && k < window_.size() ? window_[k]->pre_from_previous : nullptr;
+}
+
 Eigen::Matrix4d Estimator::priorGaugeInformation(bool at_linearisation_point) const {
   if (!prior_) return Eigen::Matrix4d::Zero();
   std::set<const double*> frames, landmarks;

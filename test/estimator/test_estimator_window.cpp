@@ -1,7 +1,8 @@
 // The estimator's window on a small synthetic recording that moves along and
 // about all axes: the window holds exactly the frames its sizes say,
 // shrinking it marginalises exactly the excess, a dropped frame's merged
-// preintegration is the one over the whole span, and each failure check fires
+// preintegration is the one over the whole span (to second order; its
+// covariance up to 4.5 % smaller), and each failure check fires
 // on input made to trip it (and never on clean input).
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/math/so3.h"
@@ -70,7 +71,8 @@ const double kPixelNoise = 0.5;            // [px] at 460 px focal
 // 200 Hz IMU (noise kAccN, kGyrN, no bias) over `duration` s and 20 Hz frames
 // from 0.5 s (camera = body, looking up at points 2-5 m above) of the points
 // within +-0.8 on the normalised plane, with kPixelNoise.
-Recording recording(const Motion& motion = Motion(), double duration = 8.0, double density = 1.0) {
+Recording recording(const Motion& motion = Motion(), double duration = 8.0, double density = 1.0,
+                    double frame_offset = 0.0) {
   Recording r;
   r.motion = motion;
   std::mt19937 rng(7);
@@ -91,7 +93,7 @@ Recording recording(const Motion& motion = Motion(), double duration = 8.0, doub
     r.points[i] = lo + Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(hi - lo);
   for (int k = 0; 0.5 + 0.05 * k <= duration - 0.5; ++k) {
     TrackedFrame f;
-    f.stamp = 0.5 + 0.05 * k;
+    f.stamp = 0.5 + 0.05 * k + frame_offset;
     const NavState x = motion.state(f.stamp);
     for (const auto& [id, p] : r.points) {
       const Vector3d pc = x.q_w_b.conjugate() * (p - x.p_w_b);
@@ -250,54 +252,63 @@ TEST(EstimatorWindow, ShrinkingMarginalisesExactlyTheExcess) {
 }
 
 TEST(EstimatorWindow, DroppedFramesMergedPreintegrationIsTheWholeSpans) {
-  // dropFrame() concatenates the dropped frame's readings (t0..t1, both ends
-  // interpolated) with the next frame's (t1..t2) without its first (the same
-  // reading at t1), and integrates them again from the previous frame's
-  // biases. Against one preintegration of ImuBuffer::between(t0, t2).
-  const Recording rec = recording();
-  ImuBuffer buf(0.1);
-  for (const auto& s : rec.imu) buf.push(s);
-  const ImuNoise noise = windowOptions().noise;
-  const Vector3d ba(0.05, -0.03, 0.02), bg(0.004, -0.002, 0.003);
-  auto integrate = [&](const std::vector<ImuSample>& r) {
-    Preintegration p(r.front(), ba, bg, noise);
-    for (size_t i = 1; i < r.size(); ++i) p.push(r[i]);
-    return p;
-  };
-  auto compare = [&](double t0, double t1, double t2, const char* what) {
-    std::vector<ImuSample> merged = buf.between(t0, t1);
-    const std::vector<ImuSample> next = buf.between(t1, t2);
-    merged.insert(merged.end(), next.begin() + 1, next.end());
-    const Preintegration m = integrate(merged), w = integrate(buf.between(t0, t2));
-    const double d_alpha = (m.delta().alpha - w.delta().alpha).norm();
-    const double d_beta = (m.delta().beta - w.delta().beta).norm();
-    const double d_gamma = math::logQuat(m.delta().gamma.conjugate() * w.delta().gamma).norm();
-    const double d_cov = (m.covariance() - w.covariance()).norm() / w.covariance().norm();
-    const double d_jac = (m.delta().J_bias - w.delta().J_bias).norm() / w.delta().J_bias.norm();
-    std::printf("%s: %zu vs %zu readings; |d alpha| %.2e m, |d beta| %.2e m/s, |d gamma| %.2e rad, relative "
-                "|d cov| %.2e (trace ratio %.4f), |d J_bias| %.2e\n",
-                what, merged.size(), buf.between(t0, t2).size(), d_alpha, d_beta, d_gamma, d_cov,
-                m.covariance().trace() / w.covariance().trace(), d_jac);
-    EXPECT_DOUBLE_EQ(m.dt(), w.dt());
-    return std::array<double, 5>{d_alpha, d_beta, d_gamma, d_cov, d_jac};
-  };
-  // Frame stamps on the IMU's grid (as this recording's): the same readings,
-  // the same preintegration.
-  for (double d : compare(2.0, 2.05, 2.1, "on the grid")) EXPECT_LT(d, 1e-9);
-  // A stamp between readings (real cameras): the merged readings keep the
-  // one interpolated at t1, an extra mid-point step on a straight line
-  // between two readings. The deltas differ at second order in the step.
-  const auto off = compare(2.0013, 2.0512, 2.1009, "between readings");
-  // Measured 6e-8 m, 9e-8 m/s, 7e-10 rad, 7e-8: bounds about 15x.
-  EXPECT_LT(off[0], 1e-6);
-  EXPECT_LT(off[1], 1e-6);
-  EXPECT_LT(off[2], 1e-8);
-  EXPECT_LT(off[4], 1e-6);
-  // The covariance does differ: each reading carries acc_n, gyr_n of noise
-  // and a step passes it on in proportion to its length, so the step split
-  // in two at the interpolated reading adds less (measured 3 % of the norm
-  // smaller, trace ratio 0.97): the merged factor is slightly overconfident.
-  EXPECT_LT(off[3], 0.06);
+  // Each time a frame is dropped, the IMU factor between its neighbours is
+  // the two preintegrations' readings joined (the shared one once) and
+  // integrated again from the earlier neighbour's biases at that moment.
+  // Against one preintegration over the whole span (ImuBuffer::between).
+  // The joined readings keep the one interpolated at the dropped frame's
+  // stamp: an extra mid-point step on a straight line between two readings.
+  // The deltas differ at second order in the step; the covariance is
+  // smaller (each reading carries acc_n, gyr_n and a step passes it on in
+  // proportion to its length): up to 4.5 % in the trace, also for stamps
+  // meant to be on the IMU's grid, which in double seconds are not exactly. One preintegration over the
+  // span instead was tried and left (BENCHMARKS.md, "Merged preintegration").
+  for (const double offset : {0.0, 0.0013}) {
+    const Recording rec = recording(Motion(), 6.0, 1.0, offset);
+    ImuBuffer buf;
+    for (const auto& s : rec.imu) buf.push(s);
+    std::map<double, size_t> index_of;
+    for (size_t k = 0; k < rec.frames.size(); ++k) index_of[rec.frames[k].stamp] = k;
+    std::set<std::pair<double, double>> checked;
+    int merges = 0;
+    double worst_alpha = 0.0, worst_beta = 0.0, worst_gamma = 0.0, min_trace = 1.0, max_trace = 0.0;
+    auto checkMerges = [&](const Estimator& e) {
+      const std::vector<WindowFrameState> w = e.window();
+      for (size_t i = 1; i < w.size(); ++i) {
+        const std::pair<double, double> span(w[i - 1].stamp, w[i].stamp);
+        if (index_of.at(span.second) == index_of.at(span.first) + 1 || !checked.insert(span).second) continue;
+        const auto merged = e.preintegrationInto(i);
+        ASSERT_NE(merged, nullptr) << span.first << "-" << span.second;
+        const Preintegration whole(buf.between(span.first, span.second), w[i - 1].state.ba, w[i - 1].state.bg,
+                                   e.options().noise);
+        EXPECT_DOUBLE_EQ(merged->dt(), whole.dt());
+        worst_alpha = std::max(worst_alpha, (merged->delta().alpha - whole.delta().alpha).norm());
+        worst_beta = std::max(worst_beta, (merged->delta().beta - whole.delta().beta).norm());
+        worst_gamma =
+            std::max(worst_gamma, math::logQuat(merged->delta().gamma.conjugate() * whole.delta().gamma).norm());
+        const double trace = merged->covariance().trace() / whole.covariance().trace();
+        min_trace = std::min(min_trace, trace);
+        max_trace = std::max(max_trace, trace);
+        ++merges;
+      }
+    };
+    // Called before each frame: the window as the previous frame left it.
+    const std::vector<Step> steps = run(rec, windowOptions(), 11, [&](size_t, Estimator* e) { checkMerges(*e); });
+    ASSERT_EQ(steps.size(), rec.frames.size() - 11);
+    std::printf("frame stamps %.1f ms after the IMU's grid: %d merged spans; worst |d alpha| %.2e m, |d beta| %.2e "
+                "m/s, |d gamma| %.2e rad; covariance trace ratio %.4f-%.4f\n",
+                1e3 * offset, merges, worst_alpha, worst_beta, worst_gamma, min_trace, max_trace);
+    EXPECT_GT(merges, 20);
+    // Measured 1.5e-7 m, 2.6e-7 m/s, 4.7e-9 rad and trace ratios 0.955-0.969
+    // off the grid (0.966-1.000 near it, deltas 1e-16): bounds about 10x on
+    // the deltas; a merge that lost readings or took other biases is off by
+    // far more.
+    EXPECT_LT(worst_alpha, 2e-6);
+    EXPECT_LT(worst_beta, 3e-6);
+    EXPECT_LT(worst_gamma, 5e-8);
+    EXPECT_GT(min_trace, 0.93);
+    EXPECT_LE(max_trace, 1.0 + 1e-9);
+  }
 }
 
 namespace {

@@ -255,6 +255,9 @@ class Estimator {
   // the solver sees; more is information the prior invented by being
   // linearised elsewhere). Zero without a prior.
   Eigen::Matrix4d priorGaugeInformation(bool at_linearisation_point) const;
+  // The IMU preintegrated from window frame k - 1 to frame k (null for k 0
+  // or without an IMU factor there); after a dropped frame, the merged one.
+  std::shared_ptr<const Preintegration> preintegrationInto(size_t k) const;
   // Triangulated landmarks that left the window during the last processFrame.
   const std::vector<std::pair<int, Eigen::Vector3d>>& retiredLandmarks() const { return retired_; }
 
