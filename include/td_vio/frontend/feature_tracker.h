@@ -35,6 +35,10 @@ struct TrackerOptions {
 
 // What the tracker reports for one image.
 struct TrackedFrame {
+  // Image stamp [s], also the frame's identity: copied unchanged into every
+  // state and message that refers to the frame (never computed again), so
+  // frames, initial states and window states are matched by exact equality
+  // and kept in maps keyed by it.
   double stamp = 0.0;
   bool publish = false;  // selected by the freq rule (VINS-Mono's PUB_THIS_FRAME)
   bool restart = false;  // the stream jumped: tracking started again with this image
