@@ -44,6 +44,5 @@
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
     <nodelet plugin="${prefix}/nodelet_plugins_initialization.xml"/>
     <nodelet plugin="${prefix}/nodelet_plugins_estimator.xml"/>
-    <nodelet plugin="${prefix}/test/ros/test_nodelet_plugins.xml"/>
   </export>
 </package>
