@@ -160,8 +160,8 @@ class EstimatorNodelet : public nodelet::Nodelet {
     std::lock_guard<std::mutex> lock(mutex_);
     const ImuSample s = ros_adapter::fromRos(*msg);
     const ImuPushResult r = driver_->addImu(s);
+    handleEvents();  // a jump back restarts before this reading is used
     if (!accepted(r)) {
-      handleEvents();
       int skipped = 0;
       if (imu_log_.pass(toString(r), &skipped))
         NODELET_WARN("IMU reading at %.6f %s (%d more since the last report)", s.t, toString(r), skipped);

@@ -13,6 +13,7 @@
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/pipeline/imu_stream_monitor.h"
 
+#include <cmath>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -61,9 +62,11 @@ struct DriverEvent {
 
 class EstimatorDriver {
  public:
-  // Frames kept while waiting for the IMU to cover them or for an initial
-  // state (enough for the initialiser's window), and given to the initialiser.
+  // Frames received lately, kept for an initial state from elsewhere (more
+  // than an initialiser's window) and for a keyframe's pixels; also the most
+  // frames queued before any IMU arrived.
   static constexpr size_t kRecentFrames = 100;
+  // The newest frames the own initialiser is given.
   static constexpr size_t kInitializerFrames = 60;
   // A frame goes to the own initialiser once the IMU reaches this far past it.
   static constexpr double kImuPastFrameForInitializer = 0.3;  // [s]
