@@ -2,8 +2,9 @@
 // about all axes: the window holds exactly the frames its sizes say,
 // shrinking it marginalises exactly the excess, a dropped frame's merged
 // preintegration is the one over the whole span (to second order; its
-// covariance up to 4.5 % smaller), and each failure check fires
-// on input made to trip it (and never on clean input).
+// covariance up to 4.5 % smaller), td holds through a featureless gap, and
+// each failure check fires on input made to trip it (and never on clean
+// input).
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/math/so3.h"
 
@@ -397,6 +398,38 @@ TEST(EstimatorWindow, CleanInputNeverFails) {
     EXPECT_FALSE(f.fired) << f.reason;
     EXPECT_EQ(steps.size(), c.rec.frames.size() - 11);
   }
+}
+
+TEST(EstimatorWindow, TdHoldsThroughAFeaturelessGap) {
+  // 2 s of frames without a single feature (a lens cap, a dark corridor)
+  // while the IMU goes on: nothing observes td then, so the window's td_k
+  // must stay where the images left them (the random walk ties them to each
+  // other; no prior may pull them) and the estimate must go on after it.
+  Recording rec = recording(Motion(), 8.0);
+  const double gap_from = 3.0, gap_to = 5.0;
+  for (TrackedFrame& f : rec.frames)
+    if (f.stamp >= gap_from && f.stamp < gap_to) f.ids.clear(), f.xy.clear();
+  const std::vector<Step> steps = run(rec, windowOptions());
+  const Failure f = firstFailure(steps);
+  ASSERT_FALSE(f.fired) << f.reason << " at " << f.stamp;
+  ASSERT_EQ(steps.size(), rec.frames.size() - 11);
+  double td_before = NAN, worst_in_gap = 0.0, worst_after = 0.0;
+  for (const Step& s : steps) {
+    if (s.out.stamp < gap_from) td_before = s.out.td;
+    else if (s.out.stamp < gap_to) worst_in_gap = std::max(worst_in_gap, std::abs(s.out.td - td_before));
+    else worst_after = std::max(worst_after, std::abs(s.out.td));  // the true td is 0
+  }
+  double worst_position = 0.0;
+  for (const Step& s : steps)
+    if (s.out.stamp >= gap_to + 1.0) worst_position = std::max(worst_position, positionError(rec, s.out));
+  std::printf("featureless %.1f-%.1f s: td before %+.3f ms, moved by up to %.3f ms in the gap, |td| after up to "
+              "%.3f ms; position error from 1 s after the gap up to %.4f m\n",
+              gap_from, gap_to, 1e3 * td_before, 1e3 * worst_in_gap, 1e3 * worst_after, worst_position);
+  // Measured 0.63 ms in the gap, 1.30 ms after it and 0.0107 m: bounds about
+  // 2.4x. The random walk alone would let td wander sigma_o sqrt(2 s) = 3.5 ms.
+  EXPECT_LT(worst_in_gap, 1.5e-3);
+  EXPECT_LT(worst_after, 3e-3);
+  EXPECT_LT(worst_position, 0.025);
 }
 
 TEST(EstimatorWindow, EachFailureReasonFires) {
