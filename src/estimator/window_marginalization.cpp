@@ -12,6 +12,9 @@
 #include "td_vio/estimator/time_offset_factor.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <deque>
 #include <map>
 #include <set>
 #include <utility>
@@ -72,7 +75,13 @@ void Estimator::marginalizeOldest() {
   // others. A landmark leaves the prior when the window no longer sees it.
   std::set<int> ended;
   if (opt_.marginalize_ended_tracks && window_.size() > 1) ended = addEndedTracks(m.get());
-  if (opt_.prior_landmarks > 0 && window_.size() > 1) addPriorLandmarkObservations(m.get(), ended);
+  std::set<int> taken = ended;
+  if (opt_.prior_landmarks > 0 && window_.size() > 1) {
+    const std::set<int> held = addPriorLandmarkObservations(m.get(), ended);
+    taken.insert(held.begin(), held.end());
+  }
+  std::deque<std::array<double, 3>> copies;
+  if (opt_.marginalize_continuing_tracks && window_.size() > 1) addContinuingTracks(m.get(), taken, &copies);
   replacePrior(m);
   window_.pop_front();
   if (!window_.empty()) {
@@ -131,7 +140,41 @@ std::set<int> Estimator::addEndedTracks(Marginalization* m) {
   return ended;
 }
 
-void Estimator::addPriorLandmarkObservations(Marginalization* m, const std::set<int>& ended) {
+void Estimator::addContinuingTracks(Marginalization* m, const std::set<int>& skip,
+                                    std::deque<std::array<double, 3>>* copies) {
+  Frame* f0 = window_[0].get();
+  const double w = opt_.focal / opt_.reprojection_sigma_px;
+  const double min_parallax = opt_.continuing_track_min_parallax * M_PI / 180.0;
+  for (const auto& [id, xy] : f0->obs) {
+    if (skip.count(id)) continue;
+    auto it = landmarks_.find(id);
+    if (it == landmarks_.end() || !it->second.triangulated || inPrior(it->second)) continue;
+    Landmark& l = it->second;
+    // The leaving keyframe's view, and the keyframes' views the prior has not
+    // taken yet: a later marginalisation of the same track adds only those.
+    std::vector<Frame*> seen_by;
+    for (auto& f : window_)
+      if (f->keyframe && f->obs.count(id) && (f.get() == f0 || f->stamp > l.in_prior_until)) seen_by.push_back(f.get());
+    if (seen_by.size() < 2) continue;
+    // The angle the body's positions subtend at the landmark: a track seen
+    // while the body only turns (a pan in place, where the lever arm alone
+    // moves the camera) gives a depth too poor to linearise at.
+    const Vector3d p_w_f(l.p_w_f);
+    const Vector3d ray0 = (p_w_f - posePosition(f0->x)).normalized();
+    double parallax = 0.0;
+    for (const Frame* f : seen_by)
+      parallax = std::max(parallax, std::acos(std::min(1.0, ray0.dot((p_w_f - posePosition(f->x)).normalized()))));
+    if (parallax < min_parallax) continue;
+    l.in_prior_until = seen_by.back()->stamp;
+    copies->push_back({l.p_w_f[0], l.p_w_f[1], l.p_w_f[2]});
+    double* copy = copies->back().data();
+    for (Frame* f : seen_by)
+      m->addFactor(std::make_unique<ReprojectionFactor>(f->obs.at(id), f->propagation, w), loss_.get(),
+                   {f->x, extrinsic_, copy}, {f0->x, copy});
+  }
+}
+
+std::set<int> Estimator::addPriorLandmarkObservations(Marginalization* m, const std::set<int>& ended) {
   Frame* f0 = window_[0].get();
   std::map<int, int> later;  // observations after the oldest frame
   for (size_t k = 1; k < window_.size(); ++k)
@@ -152,6 +195,7 @@ void Estimator::addPriorLandmarkObservations(Marginalization* m, const std::set<
   for (int id : held_in_prior)
     m->addFactor(std::make_unique<ReprojectionFactor>(f0->obs.at(id), f0->propagation, w), loss_.get(),
                  {f0->x, extrinsic_, landmarks_.at(id).p_w_f}, {f0->x});
+  return std::set<int>(held_in_prior.begin(), held_in_prior.end());
 }
 
 void Estimator::dropFrame(size_t index) {

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include <fstream>
+#include <functional>
 #include <regex>
 #include <sstream>
 
@@ -29,8 +30,9 @@ struct RunResult {
   Eigen::Vector3d p_b_c = Eigen::Vector3d::Zero();
 };
 
+// adjust: changes to the YAML's estimator options.
 RunResult run(const std::string& name, bool estimate_td, bool use_initializer = false,
-              bool marginalize_ended_tracks = false, const std::string& yaml_override = "") {
+              const std::function<void(EstimatorOptions*)>& adjust = {}, const std::string& yaml_override = "") {
   const std::string dir = std::string(TD_VIO_SIM_DATA) + "/" + name;
   const std::string yaml = yaml_override.empty() ? dir + "/vins_config.yaml" : yaml_override;
   if (!std::ifstream(yaml)) {
@@ -43,7 +45,7 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   // Deterministic: iteration limit only, one thread.
   o.max_solver_time = 1e6;
   o.num_threads = 1;
-  o.marginalize_ended_tracks = marginalize_ended_tracks;
+  if (adjust) adjust(&o);
   pipeline.setEstimatorOptions(o);
   const auto gt = readEurocGroundTruthCsv(dir + "/mav0/state_groundtruth_estimate0/data.csv");
   // Ground-truth start after take-off, with the configured td (0): the
@@ -128,10 +130,14 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   return r;
 }
 
-// Measured (deterministic): ATE 0.007, 0.007 and 0.006 m, td RMS 0.7 ms;
-// bounds at about 4x and 3x for compiler and platform differences.
-constexpr double kMaxAte = 0.03, kMaxTdRms = 0.002;
+// Measured (deterministic): ATE 0.004 m at 0 and +60 ms, 0.006 m from the
+// initialiser, td RMS 0.2 ms; bounds at about 4x for compiler and platform
+// differences.
+constexpr double kMaxAte = 0.015, kMaxTdRms = 0.001;
 constexpr double kMaxAteEndedTracks = 0.0065;
+// Continuing tracks: ATE 0.0041 m with, 0.0071 m without (td RMS 0.23 / 0.49
+// ms); without them either bound fails.
+constexpr double kMaxAteContinuingTracks = 0.0055, kContinuingTracksAteRatio = 0.8;
 // Rolling shutter (ci_v1_03_rs30_td60, fast V1_03 segment): ATE 0.017 m, td
 // RMS 1.2 ms; simulator seeds 1 and 2: 0.027 / 0.020 m, 1.8 / 1.1 ms. Without
 // the row correction: 0.049 / 0.053 / 0.051 m and 9.0 / 2.5 / 3.3 ms.
@@ -183,10 +189,25 @@ TEST(Pipeline, SimulatedFlightWith60msOffset) {
 // td RMS 0.6 / 0.7 ms; the bound is 30 % above, so losing what the ended
 // tracks hold fails.
 TEST(Pipeline, SimulatedFlightWithEndedTracksMarginalised) {
-  const RunResult on = run("ci_v1_01_gs_tdp060", true, false, true);
+  const RunResult on =
+      run("ci_v1_01_gs_tdp060", true, false, [](EstimatorOptions* o) { o->marginalize_ended_tracks = true; });
   EXPECT_GT(on.estimated, 100);
   EXPECT_EQ(on.resets, 0);
   EXPECT_LT(on.ate, kMaxAteEndedTracks);
+  EXPECT_LT(on.td_rms_after_10s, kMaxTdRms);
+}
+
+// marginalize_continuing_tracks (the default): a track that goes on leaves
+// the oldest keyframe's information in the prior instead of dropping it.
+TEST(Pipeline, SimulatedFlightWithContinuingTracksMarginalised) {
+  const RunResult on = run("ci_v1_01_gs_tdp060", true);
+  const RunResult off =
+      run("ci_v1_01_gs_tdp060", true, false, [](EstimatorOptions* o) { o->marginalize_continuing_tracks = false; });
+  std::printf("  ATE with continuing tracks marginalised %.4f m, without %.4f m; td RMS %.2f / %.2f ms\n", on.ate,
+              off.ate, 1e3 * on.td_rms_after_10s, 1e3 * off.td_rms_after_10s);
+  EXPECT_EQ(on.resets, 0);
+  EXPECT_LT(on.ate, kMaxAteContinuingTracks);
+  EXPECT_LT(on.ate, kContinuingTracksAteRatio * off.ate);
   EXPECT_LT(on.td_rms_after_10s, kMaxTdRms);
 }
 
@@ -294,7 +315,7 @@ TEST(Pipeline, ExtrinsicsRefinedAndCalibratedOnline) {
   for (int mode : {1, 2}) {
     const std::string yaml = perturbedExtrinsicYaml(mode, mode == 1 ? 5.0 : 0.0, 0.03, mode == 2,
                                                     "extrinsic_mode" + std::to_string(mode));
-    const RunResult r = run(kExtrinsicFlight, true, true, false, yaml);
+    const RunResult r = run(kExtrinsicFlight, true, true, {}, yaml);
     const double rot_err = rotationErrorDeg(r.R_b_c, R_true), trans_err = (r.p_b_c - p_true).norm();
     std::printf("  estimate_extrinsic %d: rotation error %.2f deg, translation error %.1f mm, ATE %.4f m "
                 "(exact extrinsics %.4f m)\n",
