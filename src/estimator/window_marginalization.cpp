@@ -71,8 +71,11 @@ void Estimator::marginalizeOldest() {
   // marginalised with the landmark kept in the prior, for the landmarks the
   // prior already holds and up to prior_landmarks with the longest tracks
   // (the prior's residual ties them together, so the Schur step cannot
-  // eliminate them: each adds 3 to the reduced system), and dropped for the
-  // others. A landmark leaves the prior when the window no longer sees it.
+  // eliminate them: each adds 3 to the reduced system). For the others, with
+  // marginalize_continuing_tracks, a copy of the landmark is marginalised with
+  // the keyframes' views of it, and the window keeps the landmark with its
+  // views (counted again there, as in VINS-Mono). A landmark leaves the prior
+  // when the window no longer sees it.
   std::set<int> ended;
   if (opt_.marginalize_ended_tracks && window_.size() > 1) ended = addEndedTracks(m.get());
   std::set<int> taken = ended;
