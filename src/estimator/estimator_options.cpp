@@ -53,11 +53,11 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.onset_td_searches = y.integer("onset_td_searches", o.onset_td_searches);
   if (o.onset_td_searches < 0) throw ConfigError(yaml_path + ": key 'onset_td_searches' must be >= 0 (0: no search)");
   o.marginalize_ended_tracks = y.integer("marginalize_ended_tracks", o.marginalize_ended_tracks ? 1 : 0) != 0;
-  o.marginalize_continuing_tracks =
-      y.integer("marginalize_continuing_tracks", o.marginalize_continuing_tracks ? 1 : 0) != 0;
-  o.continuing_track_min_parallax = y.number("continuing_track_min_parallax", o.continuing_track_min_parallax);
-  if (!(o.continuing_track_min_parallax >= 0.0) || !std::isfinite(o.continuing_track_min_parallax))
-    throw ConfigError(yaml_path + ": key 'continuing_track_min_parallax' must be a finite number >= 0 [deg]");
+  o.marginalize_landmark_copies =
+      y.integer("marginalize_landmark_copies", o.marginalize_landmark_copies ? 1 : 0) != 0;
+  o.landmark_copy_min_parallax = y.number("landmark_copy_min_parallax", o.landmark_copy_min_parallax);
+  if (!(o.landmark_copy_min_parallax >= 0.0) || !std::isfinite(o.landmark_copy_min_parallax))
+    throw ConfigError(yaml_path + ": key 'landmark_copy_min_parallax' must be a finite number >= 0 [deg]");
   o.pause_recorded_views = y.integer("pause_recorded_views", o.pause_recorded_views ? 1 : 0) != 0;
   o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
@@ -90,8 +90,8 @@ void EstimatorOptions::save(const std::string& yaml_path) const {
      << keyframe_parallax << "sigma_o" << sigma_o << "num_keyframes" << num_keyframes << "num_recent_frames"
      << num_recent << "single_td" << flag(single_td) << "prior_landmarks" << prior_landmarks << "onset_td_searches"
      << onset_td_searches << "marginalize_ended_tracks" << flag(marginalize_ended_tracks)
-     << "marginalize_continuing_tracks" << flag(marginalize_continuing_tracks) << "continuing_track_min_parallax"
-     << continuing_track_min_parallax << "pause_recorded_views"
+     << "marginalize_landmark_copies" << flag(marginalize_landmark_copies) << "landmark_copy_min_parallax"
+     << landmark_copy_min_parallax << "pause_recorded_views"
      << flag(pause_recorded_views) << "function_tolerance" << function_tolerance << "initial_trust_region_radius"
      << initial_trust_region_radius << "gauge_prior" << flag(gauge_prior) << "acc_bias_prior_sigma"
      << acc_bias_prior_sigma << "td_anchor_sigma" << td_anchor_sigma;

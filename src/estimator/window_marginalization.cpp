@@ -72,7 +72,7 @@ void Estimator::marginalizeOldest() {
   // prior already holds and up to prior_landmarks with the longest tracks
   // (the prior's residual ties them together, so the Schur step cannot
   // eliminate them: each adds 3 to the reduced system). For the others, with
-  // marginalize_continuing_tracks, a copy of the landmark is marginalised with
+  // marginalize_landmark_copies, a copy of the landmark is marginalised with
   // the keyframes' views of it, and the window keeps the landmark with its
   // views (counted again there, as in VINS-Mono). A landmark leaves the prior
   // when the window no longer sees it.
@@ -83,8 +83,8 @@ void Estimator::marginalizeOldest() {
     const std::set<int> held = addPriorLandmarkObservations(m.get(), ended);
     taken.insert(held.begin(), held.end());
   }
-  std::deque<std::array<double, 3>> copies;
-  if (opt_.marginalize_continuing_tracks && window_.size() > 1) addContinuingTracks(m.get(), taken, &copies);
+  std::deque<std::array<double, 3>> copies;  // alive until m is marginalised
+  if (opt_.marginalize_landmark_copies && window_.size() > 1) addLandmarkCopies(m.get(), taken, &copies);
   replacePrior(m);
   window_.pop_front();
   if (!window_.empty()) {
@@ -143,11 +143,11 @@ std::set<int> Estimator::addEndedTracks(Marginalization* m) {
   return ended;
 }
 
-void Estimator::addContinuingTracks(Marginalization* m, const std::set<int>& skip,
+void Estimator::addLandmarkCopies(Marginalization* m, const std::set<int>& skip,
                                     std::deque<std::array<double, 3>>* copies) {
   Frame* f0 = window_[0].get();
   const double w = opt_.focal / opt_.reprojection_sigma_px;
-  const double min_parallax = opt_.continuing_track_min_parallax * M_PI / 180.0;
+  const double min_parallax = opt_.landmark_copy_min_parallax * M_PI / 180.0;
   for (const auto& [id, xy] : f0->obs) {
     if (skip.count(id)) continue;
     auto it = landmarks_.find(id);

@@ -27,8 +27,8 @@ TEST(EstimatorOptions, SavedOptionsLoadBackUnchanged) {
   o.prior_landmarks = 15;
   o.onset_td_searches = 7;
   o.marginalize_ended_tracks = true;
-  o.marginalize_continuing_tracks = false;
-  o.continuing_track_min_parallax = 2.5;
+  o.marginalize_landmark_copies = false;
+  o.landmark_copy_min_parallax = 2.5;
   o.function_tolerance = 1e-5;
   o.initial_trust_region_radius = 1e6;
   o.gauge_prior = false;
@@ -59,8 +59,8 @@ TEST(EstimatorOptions, SavedOptionsLoadBackUnchanged) {
   EXPECT_EQ(l.prior_landmarks, o.prior_landmarks);
   EXPECT_EQ(l.onset_td_searches, o.onset_td_searches);
   EXPECT_EQ(l.marginalize_ended_tracks, o.marginalize_ended_tracks);
-  EXPECT_EQ(l.marginalize_continuing_tracks, o.marginalize_continuing_tracks);
-  EXPECT_DOUBLE_EQ(l.continuing_track_min_parallax, o.continuing_track_min_parallax);
+  EXPECT_EQ(l.marginalize_landmark_copies, o.marginalize_landmark_copies);
+  EXPECT_DOUBLE_EQ(l.landmark_copy_min_parallax, o.landmark_copy_min_parallax);
   EXPECT_EQ(l.pause_recorded_views, o.pause_recorded_views);
   EXPECT_DOUBLE_EQ(l.function_tolerance, o.function_tolerance);
   EXPECT_DOUBLE_EQ(l.initial_trust_region_radius, o.initial_trust_region_radius);

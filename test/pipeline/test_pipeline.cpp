@@ -135,9 +135,9 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
 // differences.
 constexpr double kMaxAte = 0.015, kMaxTdRms = 0.001;
 constexpr double kMaxAteEndedTracks = 0.0065;
-// Continuing tracks: ATE 0.0041 m with, 0.0071 m without (td RMS 0.23 / 0.49
+// Landmark copies: ATE 0.0041 m with, 0.0071 m without (td RMS 0.23 / 0.49
 // ms); without them either bound fails.
-constexpr double kMaxAteContinuingTracks = 0.0055, kContinuingTracksAteRatio = 0.8;
+constexpr double kMaxAteLandmarkCopies = 0.0055, kLandmarkCopiesAteRatio = 0.8;
 // Rolling shutter (ci_v1_03_rs30_td60, fast V1_03 segment): ATE 0.017 m, td
 // RMS 1.2 ms; simulator seeds 1 and 2: 0.027 / 0.020 m, 1.8 / 1.1 ms. Without
 // the row correction: 0.049 / 0.053 / 0.051 m and 9.0 / 2.5 / 3.3 ms.
@@ -197,17 +197,17 @@ TEST(Pipeline, SimulatedFlightWithEndedTracksMarginalised) {
   EXPECT_LT(on.td_rms_after_10s, kMaxTdRms);
 }
 
-// marginalize_continuing_tracks (the default): a track that goes on leaves
-// the oldest keyframe's information in the prior instead of dropping it.
-TEST(Pipeline, SimulatedFlightWithContinuingTracksMarginalised) {
+// marginalize_landmark_copies (the default): the leaving keyframe's views of
+// the landmarks the window keeps go into the prior instead of being dropped.
+TEST(Pipeline, SimulatedFlightWithLandmarkCopiesMarginalised) {
   const RunResult on = run("ci_v1_01_gs_tdp060", true);
   const RunResult off =
-      run("ci_v1_01_gs_tdp060", true, false, [](EstimatorOptions* o) { o->marginalize_continuing_tracks = false; });
-  std::printf("  ATE with continuing tracks marginalised %.4f m, without %.4f m; td RMS %.2f / %.2f ms\n", on.ate,
+      run("ci_v1_01_gs_tdp060", true, false, [](EstimatorOptions* o) { o->marginalize_landmark_copies = false; });
+  std::printf("  ATE with landmark copies marginalised %.4f m, without %.4f m; td RMS %.2f / %.2f ms\n", on.ate,
               off.ate, 1e3 * on.td_rms_after_10s, 1e3 * off.td_rms_after_10s);
   EXPECT_EQ(on.resets, 0);
-  EXPECT_LT(on.ate, kMaxAteContinuingTracks);
-  EXPECT_LT(on.ate, kContinuingTracksAteRatio * off.ate);
+  EXPECT_LT(on.ate, kMaxAteLandmarkCopies);
+  EXPECT_LT(on.ate, kLandmarkCopiesAteRatio * off.ate);
   EXPECT_LT(on.td_rms_after_10s, kMaxTdRms);
 }
 

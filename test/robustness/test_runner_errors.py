@@ -58,7 +58,7 @@ def test_missing_key(tmp_path):
     ("td_anchor_sigma: -0.01", "key 'td_anchor_sigma' must be a finite number >= 0"),
     ("prior_landmarks: -1", "key 'prior_landmarks' must be >= 0"),
     ("onset_td_searches: -1", "key 'onset_td_searches' must be >= 0"),
-    ("continuing_track_min_parallax: -1", "key 'continuing_track_min_parallax' must be a finite number >= 0"),
+    ("landmark_copy_min_parallax: -1", "key 'landmark_copy_min_parallax' must be a finite number >= 0"),
 ])
 def test_negative_estimator_option_is_named(tmp_path, line, message):
     bad = tmp_path / "negative.yaml"

@@ -61,16 +61,16 @@ struct EstimatorOptions {
   // Off by default: it lowers the error on flights but lets td wander on
   // handheld pans (doc/estimator.md).
   bool marginalize_ended_tracks = false;
-  // A track that goes on also leaves its information with the oldest
-  // keyframe: a copy of its landmark is marginalised with the keyframes'
-  // observations of it, each observation taken by the prior at most once,
-  // while the landmark stays in the window with the observations it has
-  // (VINS-Mono's step: the window's copy is counted again, doc/estimator.md).
-  // Only landmarks seen from the leaving keyframe and another one at least
-  // continuing_track_min_parallax apart [deg]: a point seen from one place
-  // has no depth to linearise at.
-  bool marginalize_continuing_tracks = true;
-  double continuing_track_min_parallax = 1.0;
+  // The leaving keyframe's other landmarks (not in the prior, not ended
+  // tracks marginalised above) leave their information too: a copy of each
+  // is marginalised with the keyframes' views of it, each view taken by the
+  // prior at most once, while the window keeps the landmark and its views
+  // (counted again there, as in VINS-Mono; doc/estimator.md). Only landmarks
+  // the body's positions see at least landmark_copy_min_parallax apart [deg]:
+  // a landmark seen while the body only turns has too poor a depth to
+  // linearise at.
+  bool marginalize_landmark_copies = true;
+  double landmark_copy_min_parallax = 1.0;
   // Ceres' relative cost change that ends a solve before max_num_iterations.
   double function_tolerance = 1e-4;
   double initial_trust_region_radius = 1e9;  // Levenberg-Marquardt's first 1/damping
@@ -278,7 +278,7 @@ class Estimator {
     double p_w_f[3] = {0, 0, 0};
     bool triangulated = false;
     // The newest keyframe whose observation of it the prior took
-    // (marginalize_continuing_tracks).
+    // (marginalize_landmark_copies).
     double in_prior_until = -std::numeric_limits<double>::infinity();
   };
   class PropagationUpdater;  // the rest: window_problem.cpp
@@ -355,10 +355,10 @@ class Estimator {
   // The oldest frame's observations of the landmarks the prior keeps
   // (prior_landmarks); returns those landmarks.
   std::set<int> addPriorLandmarkObservations(Marginalization* m, const std::set<int>& ended);
-  // The tracks that go on, marginalised with copies of their landmarks
-  // (marginalize_continuing_tracks), except those in skip; copies holds them
-  // until m is marginalised.
-  void addContinuingTracks(Marginalization* m, const std::set<int>& skip, std::deque<std::array<double, 3>>* copies);
+  // The oldest frame's landmarks, except those in skip, marginalised as copies
+  // with the keyframes' views of them (marginalize_landmark_copies); copies
+  // holds them until m is marginalised.
+  void addLandmarkCopies(Marginalization* m, const std::set<int>& skip, std::deque<std::array<double, 3>>* copies);
   void dropFrame(size_t index);
   void pruneLandmarks();
   bool inPrior(const Landmark& l) const;
