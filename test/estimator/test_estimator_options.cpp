@@ -27,7 +27,7 @@ TEST(EstimatorOptions, SavedOptionsLoadBackUnchanged) {
   o.prior_landmarks = 15;
   o.onset_td_searches = 7;
   o.marginalize_ended_tracks = true;
-  o.marginalize_landmark_copies = false;
+  o.marginalize_landmark_copies = true;
   o.landmark_copy_min_parallax = 2.5;
   o.function_tolerance = 1e-5;
   o.initial_trust_region_radius = 1e6;

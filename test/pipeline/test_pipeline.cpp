@@ -130,10 +130,9 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   return r;
 }
 
-// Measured (deterministic): ATE 0.004 m at 0 and +60 ms, 0.006 m from the
-// initialiser, td RMS 0.2 ms; bounds at about 4x for compiler and platform
-// differences.
-constexpr double kMaxAte = 0.015, kMaxTdRms = 0.001;
+// Measured (deterministic): ATE 0.007, 0.007 and 0.006 m, td RMS 0.7 ms;
+// bounds at about 4x and 3x for compiler and platform differences.
+constexpr double kMaxAte = 0.03, kMaxTdRms = 0.002;
 constexpr double kMaxAteEndedTracks = 0.0065;
 // Landmark copies: ATE 0.0041 m with, 0.0071 m without (td RMS 0.23 / 0.49
 // ms); without them either bound fails.
@@ -197,12 +196,12 @@ TEST(Pipeline, SimulatedFlightWithEndedTracksMarginalised) {
   EXPECT_LT(on.td_rms_after_10s, kMaxTdRms);
 }
 
-// marginalize_landmark_copies (the default): the leaving keyframe's views of
-// the landmarks the window keeps go into the prior instead of being dropped.
+// marginalize_landmark_copies: the leaving keyframe's views of the landmarks
+// the window keeps go into the prior instead of being dropped.
 TEST(Pipeline, SimulatedFlightWithLandmarkCopiesMarginalised) {
-  const RunResult on = run("ci_v1_01_gs_tdp060", true);
-  const RunResult off =
-      run("ci_v1_01_gs_tdp060", true, false, [](EstimatorOptions* o) { o->marginalize_landmark_copies = false; });
+  const RunResult on =
+      run("ci_v1_01_gs_tdp060", true, false, [](EstimatorOptions* o) { o->marginalize_landmark_copies = true; });
+  const RunResult off = run("ci_v1_01_gs_tdp060", true);
   std::printf("  ATE with landmark copies marginalised %.4f m, without %.4f m; td RMS %.2f / %.2f ms\n", on.ate,
               off.ate, 1e3 * on.td_rms_after_10s, 1e3 * off.td_rms_after_10s);
   EXPECT_EQ(on.resets, 0);

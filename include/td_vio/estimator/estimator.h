@@ -68,8 +68,9 @@ struct EstimatorOptions {
   // (counted again there, as in VINS-Mono; doc/estimator.md). Only landmarks
   // the body's positions see at least landmark_copy_min_parallax apart [deg]:
   // a landmark seen while the body only turns has too poor a depth to
-  // linearise at.
-  bool marginalize_landmark_copies = true;
+  // linearise at. Off by default: it lowers the error on flights and handheld
+  // recordings, but a start off by 5 % scale and 40 ms is forgotten slower.
+  bool marginalize_landmark_copies = false;
   double landmark_copy_min_parallax = 1.0;
   // Ceres' relative cost change that ends a solve before max_num_iterations.
   double function_tolerance = 1e-4;
