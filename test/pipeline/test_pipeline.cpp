@@ -208,6 +208,9 @@ TEST(Pipeline, SimulatedFlightWithLandmarkCopiesMarginalised) {
   EXPECT_LT(on.ate, kMaxAteLandmarkCopies);
   EXPECT_LT(on.ate, kLandmarkCopiesAteRatio * off.ate);
   EXPECT_LT(on.td_rms_after_10s, kMaxTdRms);
+  // The copies' views are counted twice, yet they must not tell the prior
+  // where the world is or how it is turned about gravity.
+  expectNoInventedGaugeInformation(on);
 }
 
 // The whole chain: the paper's initialiser finds scale, gravity and the 60 ms

@@ -278,7 +278,7 @@ class Estimator {
   struct Landmark {
     double p_w_f[3] = {0, 0, 0};
     bool triangulated = false;
-    // The newest keyframe whose observation of it the prior took
+    // The stamp of the newest keyframe whose view of it the prior took
     // (marginalize_landmark_copies).
     double in_prior_until = -std::numeric_limits<double>::infinity();
   };
