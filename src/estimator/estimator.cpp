@@ -138,6 +138,7 @@ void Estimator::initialize(const InitialState& init, const std::vector<TrackedFr
     l.triangulated = true;
   }
   initialized_ = window_.size() >= 2;
+  started_at_ = window_.empty() ? 0.0 : window_.back()->stamp;
   if (initialized_) {
     updatePropagation();
     triangulate();

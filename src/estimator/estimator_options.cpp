@@ -58,6 +58,9 @@ EstimatorOptions EstimatorOptions::load(const std::string& yaml_path) {
   o.landmark_copy_min_parallax = y.number("landmark_copy_min_parallax", o.landmark_copy_min_parallax);
   if (!(o.landmark_copy_min_parallax >= 0.0) || !std::isfinite(o.landmark_copy_min_parallax))
     throw ConfigError(yaml_path + ": key 'landmark_copy_min_parallax' must be a finite number >= 0 [deg]");
+  o.landmark_copy_delay = y.number("landmark_copy_delay", o.landmark_copy_delay);
+  if (!(o.landmark_copy_delay >= 0.0) || !std::isfinite(o.landmark_copy_delay))
+    throw ConfigError(yaml_path + ": key 'landmark_copy_delay' must be a finite number >= 0 [s]");
   o.pause_recorded_views = y.integer("pause_recorded_views", o.pause_recorded_views ? 1 : 0) != 0;
   o.function_tolerance = y.number("function_tolerance", o.function_tolerance);
   o.initial_trust_region_radius = y.number("initial_trust_region_radius", o.initial_trust_region_radius);
@@ -91,7 +94,7 @@ void EstimatorOptions::save(const std::string& yaml_path) const {
      << num_recent << "single_td" << flag(single_td) << "prior_landmarks" << prior_landmarks << "onset_td_searches"
      << onset_td_searches << "marginalize_ended_tracks" << flag(marginalize_ended_tracks)
      << "marginalize_landmark_copies" << flag(marginalize_landmark_copies) << "landmark_copy_min_parallax"
-     << landmark_copy_min_parallax << "pause_recorded_views"
+     << landmark_copy_min_parallax << "landmark_copy_delay" << landmark_copy_delay << "pause_recorded_views"
      << flag(pause_recorded_views) << "function_tolerance" << function_tolerance << "initial_trust_region_radius"
      << initial_trust_region_radius << "gauge_prior" << flag(gauge_prior) << "acc_bias_prior_sigma"
      << acc_bias_prior_sigma << "td_anchor_sigma" << td_anchor_sigma;

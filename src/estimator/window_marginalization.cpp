@@ -146,6 +146,7 @@ std::set<int> Estimator::addEndedTracks(Marginalization* m) {
 void Estimator::addLandmarkCopies(Marginalization* m, const std::set<int>& skip,
                                   std::deque<std::array<double, 3>>* copies) {
   Frame* f0 = window_[0].get();
+  if (f0->stamp < started_at_ + opt_.landmark_copy_delay) return;
   const double w = opt_.focal / opt_.reprojection_sigma_px;
   const double min_parallax = opt_.landmark_copy_min_parallax * M_PI / 180.0;
   for (const auto& [id, xy] : f0->obs) {

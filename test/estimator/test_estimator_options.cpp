@@ -29,6 +29,7 @@ TEST(EstimatorOptions, SavedOptionsLoadBackUnchanged) {
   o.marginalize_ended_tracks = true;
   o.marginalize_landmark_copies = true;
   o.landmark_copy_min_parallax = 2.5;
+  o.landmark_copy_delay = 3.0;
   o.function_tolerance = 1e-5;
   o.initial_trust_region_radius = 1e6;
   o.gauge_prior = false;
@@ -61,6 +62,7 @@ TEST(EstimatorOptions, SavedOptionsLoadBackUnchanged) {
   EXPECT_EQ(l.marginalize_ended_tracks, o.marginalize_ended_tracks);
   EXPECT_EQ(l.marginalize_landmark_copies, o.marginalize_landmark_copies);
   EXPECT_DOUBLE_EQ(l.landmark_copy_min_parallax, o.landmark_copy_min_parallax);
+  EXPECT_DOUBLE_EQ(l.landmark_copy_delay, o.landmark_copy_delay);
   EXPECT_EQ(l.pause_recorded_views, o.pause_recorded_views);
   EXPECT_DOUBLE_EQ(l.function_tolerance, o.function_tolerance);
   EXPECT_DOUBLE_EQ(l.initial_trust_region_radius, o.initial_trust_region_radius);

@@ -134,9 +134,9 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
 // bounds at about 4x and 3x for compiler and platform differences.
 constexpr double kMaxAte = 0.03, kMaxTdRms = 0.002;
 constexpr double kMaxAteEndedTracks = 0.0065;
-// Landmark copies: ATE 0.0041 m with, 0.0071 m without (td RMS 0.23 / 0.49
-// ms); without them either bound fails.
-constexpr double kMaxAteLandmarkCopies = 0.0055, kLandmarkCopiesAteRatio = 0.8;
+// Landmark copies (from 5 s after the start): ATE 0.0055 m with, 0.0071 m
+// without (td RMS 0.26 / 0.49 ms); without them either bound fails.
+constexpr double kMaxAteLandmarkCopies = 0.0065, kLandmarkCopiesAteRatio = 0.9;
 // Rolling shutter (ci_v1_03_rs30_td60, fast V1_03 segment): ATE 0.017 m, td
 // RMS 1.2 ms; simulator seeds 1 and 2: 0.027 / 0.020 m, 1.8 / 1.1 ms. Without
 // the row correction: 0.049 / 0.053 / 0.051 m and 9.0 / 2.5 / 3.3 ms.

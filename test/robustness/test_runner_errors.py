@@ -59,6 +59,7 @@ def test_missing_key(tmp_path):
     ("prior_landmarks: -1", "key 'prior_landmarks' must be >= 0"),
     ("onset_td_searches: -1", "key 'onset_td_searches' must be >= 0"),
     ("landmark_copy_min_parallax: -1", "key 'landmark_copy_min_parallax' must be a finite number >= 0"),
+    ("landmark_copy_delay: -1", "key 'landmark_copy_delay' must be a finite number >= 0"),
 ])
 def test_negative_estimator_option_is_named(tmp_path, line, message):
     bad = tmp_path / "negative.yaml"

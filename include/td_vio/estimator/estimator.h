@@ -68,10 +68,13 @@ struct EstimatorOptions {
   // (counted again there, as in VINS-Mono; doc/estimator.md). Only landmarks
   // the body's positions see at least landmark_copy_min_parallax apart [deg]:
   // a landmark seen while the body only turns has too poor a depth to
-  // linearise at. Off by default: it lowers the error on flights and handheld
-  // recordings, but a start off by 5 % scale and 40 ms is forgotten slower.
+  // linearise at. Copies start landmark_copy_delay [s] after the start: a
+  // copy counts its views twice, and taken while the start's own error is
+  // still in the window it keeps that error in the prior. Off by default
+  // (doc/estimator.md).
   bool marginalize_landmark_copies = false;
   double landmark_copy_min_parallax = 1.0;
+  double landmark_copy_delay = 5.0;
   // Ceres' relative cost change that ends a solve before max_num_iterations.
   double function_tolerance = 1e-4;
   double initial_trust_region_radius = 1e9;  // Levenberg-Marquardt's first 1/damping
@@ -373,6 +376,7 @@ class Estimator {
   ImuBuffer imu_;
   Eigen::Vector3d g_w_;
   bool initialized_ = false;
+  double started_at_ = 0.0;  // the newest frame of the initial state [s]
   std::string failure_;
   std::deque<std::unique_ptr<Frame>> window_;
   std::deque<ViewRecord> recent_views_;  // the newest frames after their solve, oldest first
