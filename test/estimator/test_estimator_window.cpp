@@ -2,8 +2,8 @@
 // about all axes: the window holds exactly the frames its sizes say,
 // shrinking it marginalises exactly the excess, a dropped frame's merged
 // preintegration is the one over the whole span (to second order; its
-// covariance up to 4.5 % smaller), td holds through a featureless gap, and
-// each failure check fires on input made to trip it (and never on clean
+// covariance up to 4.5 % smaller), td holds through a featureless gap,
+// landmark copies wait for their delay, and each failure check fires on input made to trip it (and never on clean
 // input).
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/math/so3.h"
@@ -430,6 +430,48 @@ TEST(EstimatorWindow, TdHoldsThroughAFeaturelessGap) {
   EXPECT_LT(worst_in_gap, 1.5e-3);
   EXPECT_LT(worst_after, 3e-3);
   EXPECT_LT(worst_position, 0.025);
+}
+
+TEST(EstimatorWindow, LandmarkCopiesStartAfterTheirDelay) {
+  // landmark_copy_delay keeps copies out of the prior while a start's error
+  // is still in the window: until the leaving keyframe is that late, every
+  // estimate equals the run without copies, and from then on copies are made.
+  const Recording rec = recording(Motion(), 6.0);
+  const double started_at = rec.frames[10].stamp;  // the newest frame of the start
+  const double delay = 2.0;
+  EstimatorOptions off = windowOptions(), on = windowOptions(), on_at_once = windowOptions();
+  on.marginalize_landmark_copies = on_at_once.marginalize_landmark_copies = true;
+  on.landmark_copy_delay = delay;
+  on_at_once.landmark_copy_delay = 0.0;
+  const std::vector<Step> a = run(rec, off), b = run(rec, on), c = run(rec, on_at_once);
+  ASSERT_EQ(a.size(), rec.frames.size() - 11);
+  ASSERT_EQ(b.size(), a.size());
+  ASSERT_EQ(c.size(), a.size());
+  const auto differs = [](const Step& x, const Step& y) {
+    return x.out.state.p_w_b != y.out.state.p_w_b || x.out.td != y.out.td;
+  };
+  // The oldest keyframe is older than the newest frame, so no estimate
+  // before started_at + delay can hold a copy.
+  double first_difference = INFINITY, first_difference_at_once = INFINITY;
+  int equal_before = 0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    if (a[k].out.stamp < started_at + delay) {
+      EXPECT_FALSE(differs(a[k], b[k])) << "a copy before the delay, at " << a[k].out.stamp;
+      ++equal_before;
+    }
+    if (differs(a[k], b[k])) first_difference = std::min(first_difference, a[k].out.stamp);
+    if (differs(a[k], c[k])) first_difference_at_once = std::min(first_difference_at_once, a[k].out.stamp);
+  }
+  std::printf("landmark copies: %d estimates before the %.1f s delay equal the run without; first difference "
+              "%.2f s after the start (%.2f s with no delay)\n",
+              equal_before, delay, first_difference - started_at, first_difference_at_once - started_at);
+  EXPECT_GT(equal_before, 20);
+  // Copies begin once a keyframe at least `delay` after the start leaves,
+  // the window's span after it: measured 1.05 s after the delay, and 1.05 s
+  // after the start without one.
+  EXPECT_GE(first_difference, started_at + delay);
+  EXPECT_LT(first_difference, started_at + delay + 1.5);
+  EXPECT_LT(first_difference_at_once, started_at + 1.5);
 }
 
 TEST(EstimatorWindow, EachFailureReasonFires) {
