@@ -27,7 +27,7 @@ TEST(EstimatorOptions, SavedOptionsLoadBackUnchanged) {
   o.prior_landmarks = 15;
   o.onset_td_searches = 7;
   o.marginalize_ended_tracks = true;
-  o.marginalize_landmark_copies = true;
+  o.marginalize_landmark_copies = false;  // the default is on
   o.landmark_copy_min_parallax = 2.5;
   o.landmark_copy_delay = 3.0;
   o.function_tolerance = 1e-5;

@@ -440,6 +440,7 @@ TEST(EstimatorWindow, LandmarkCopiesStartAfterTheirDelay) {
   const double started_at = rec.frames[10].stamp;  // the newest frame of the start
   const double delay = 2.0;
   EstimatorOptions off = windowOptions(), on = windowOptions(), on_at_once = windowOptions();
+  off.marginalize_landmark_copies = false;
   on.marginalize_landmark_copies = on_at_once.marginalize_landmark_copies = true;
   on.landmark_copy_delay = delay;
   on_at_once.landmark_copy_delay = 0.0;

@@ -196,12 +196,12 @@ TEST(Pipeline, SimulatedFlightWithEndedTracksMarginalised) {
   EXPECT_LT(on.td_rms_after_10s, kMaxTdRms);
 }
 
-// marginalize_landmark_copies: the leaving keyframe's views of the landmarks
-// the window keeps go into the prior instead of being dropped.
+// marginalize_landmark_copies (the default): the leaving keyframe's views of
+// the landmarks the window keeps go into the prior instead of being dropped.
 TEST(Pipeline, SimulatedFlightWithLandmarkCopiesMarginalised) {
-  const RunResult on =
-      run("ci_v1_01_gs_tdp060", true, false, [](EstimatorOptions* o) { o->marginalize_landmark_copies = true; });
-  const RunResult off = run("ci_v1_01_gs_tdp060", true);
+  const RunResult on = run("ci_v1_01_gs_tdp060", true);
+  const RunResult off =
+      run("ci_v1_01_gs_tdp060", true, false, [](EstimatorOptions* o) { o->marginalize_landmark_copies = false; });
   std::printf("  ATE with landmark copies marginalised %.4f m, without %.4f m; td RMS %.2f / %.2f ms\n", on.ate,
               off.ate, 1e3 * on.td_rms_after_10s, 1e3 * off.td_rms_after_10s);
   EXPECT_EQ(on.resets, 0);

@@ -70,9 +70,8 @@ struct EstimatorOptions {
   // a landmark seen while the body only turns has too poor a depth to
   // linearise at. Copies start landmark_copy_delay [s] after the start: a
   // copy counts its views twice, and taken while the start's own error is
-  // still in the window it keeps that error in the prior. Off by default
-  // (doc/estimator.md).
-  bool marginalize_landmark_copies = false;
+  // still in the window it keeps that error in the prior (doc/estimator.md).
+  bool marginalize_landmark_copies = true;
   double landmark_copy_min_parallax = 1.0;
   double landmark_copy_delay = 5.0;
   // Ceres' relative cost change that ends a solve before max_num_iterations.
