@@ -142,12 +142,13 @@ def test_benchmark_end_to_end(sim_run, tmp_path):
     assert int(sim["render_seed"]) == tbm.render_seed(SIM_CASE, 0) and sim["seed"] == "0"
     # the 10 s clip takes off at 4.2 s; td_vio starts from rest on the ground, 0.5 s after the first image
     assert float(sim["first_estimate_s"]) < 0.75 and float(sim["coverage"]) > 0.93
-    # The default path on the real april bag (initialiser start), measured: ATE 0.0131 m, td mean
-    # 59.4 ms, first estimate 2.50 s, coverage 0.948 (a deterministic run). Bounds: ATE 25 % above,
+    # The default path on the real april bag (initialiser start), measured: ATE 0.0119 m (0.0131
+    # without landmark copies), td mean 59.4-59.6 ms, first estimate 2.50 s, coverage 0.948 (a
+    # deterministic run). Bounds: ATE 25 % above,
     # td within 3 ms, the start one initialiser attempt (0.2 s) and a frame later, coverage 0.015 below.
     print("april_c+60 from the initialiser: ATE %s m, td mean %s ms, first estimate %s s, coverage %s" % (
         april["ate_se3_m"], april["td_mean_ms"], april["first_estimate_s"], april["coverage"]))
-    assert float(april["ate_se3_m"]) < 0.0164 and abs(float(april["td_mean_ms"]) - 60.0) < 3.0
+    assert float(april["ate_se3_m"]) < 0.0149 and abs(float(april["td_mean_ms"]) - 60.0) < 3.0
     assert float(april["first_estimate_s"]) < 2.75 and float(april["coverage"]) > 0.933
     assert float(april["scale"]) == pytest.approx(1.0, abs=0.2)
     for r in (sim, april):

@@ -130,16 +130,18 @@ RunResult run(const std::string& name, bool estimate_td, bool use_initializer = 
   return r;
 }
 
-// Measured (deterministic): ATE 0.007, 0.007 and 0.006 m, td RMS 0.7 ms;
-// bounds at about 4x and 3x for compiler and platform differences.
-constexpr double kMaxAte = 0.03, kMaxTdRms = 0.002;
+// Measured (deterministic): ATE 0.005, 0.005 and 0.007 m (without landmark
+// copies 0.007, 0.007 and 0.007), td RMS 0.3-0.5 ms; bounds at about 3x and
+// 4x for compiler and platform differences.
+constexpr double kMaxAte = 0.02, kMaxTdRms = 0.002;
 constexpr double kMaxAteEndedTracks = 0.0065;
 // Landmark copies (from 5 s after the start): ATE 0.0055 m with, 0.0071 m
 // without (td RMS 0.26 / 0.49 ms); without them either bound fails.
 constexpr double kMaxAteLandmarkCopies = 0.0065, kLandmarkCopiesAteRatio = 0.9;
-// Rolling shutter (ci_v1_03_rs30_td60, fast V1_03 segment): ATE 0.017 m, td
-// RMS 1.2 ms; simulator seeds 1 and 2: 0.027 / 0.020 m, 1.8 / 1.1 ms. Without
-// the row correction: 0.049 / 0.053 / 0.051 m and 9.0 / 2.5 / 3.3 ms.
+// Rolling shutter (ci_v1_03_rs30_td60, fast V1_03 segment): ATE 0.016 m, td
+// RMS 0.9 ms (0.017 m, 1.2 ms without landmark copies; simulator seeds 1 and
+// 2 without them: 0.027 / 0.020 m, 1.8 / 1.1 ms). Without the row
+// correction: 0.049 / 0.053 / 0.051 m and 9.0 / 2.5 / 3.3 ms.
 constexpr double kMaxAteRollingShutter = 0.035, kMaxTdRmsRollingShutter = 0.003;
 
 // The window's gauge (world position and yaw) is seen by no measurement:
@@ -306,9 +308,11 @@ double rotationErrorDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 // rotation at all (calibrated from the first windows' rotations against the
 // gyroscope) and the translation 3 cm off: the whole chain from the
 // initialiser on, against the same run with the exact extrinsics held fixed.
-// Measured: rotation 0.07 / 0.05 deg off, translation 3.7 / 2.6 mm, ATE
-// 0.0106 / 0.0097 m against 0.0071 m (1.49x / 1.37x: both start at take-off,
+// Measured: rotation 0.03 / 0.02 deg off, translation 1.7 / 1.2 mm, ATE
+// 0.0101 / 0.0097 m against 0.0069 m (1.46x / 1.41x: both start at take-off,
 // 161 / 130 frames estimated, where the exact run starts from rest, 205).
+// Without landmark copies: 0.07 / 0.05 deg, 3.7 / 2.6 mm, 0.0106 / 0.0096 m
+// against 0.0071 m.
 // Starting from rest with the 5 deg guess instead gave 0.84 deg and 3.1x.
 TEST(Pipeline, ExtrinsicsRefinedAndCalibratedOnline) {
   const RunResult exact = run(kExtrinsicFlight, true, true);

@@ -90,17 +90,16 @@ def assert_start(summary, info, bounds):
 
 # Measured (deterministic runs, seed 0 of each bench): both benches stand
 # still at first and start from rest, the handheld first estimate 1.10 s
-# before the first motion, coverage 0.975, ATE 0.0203 m, td RMS after 5 s
-# 1.88 ms; recorded-IMU flight 1.03 s before take-off, 0.975, 0.0402 m,
-# 2.83 ms. (With sigma_o 0.005, the default before: handheld ATE 0.0146 m and
-# td 4.13 ms, recorded IMU 0.0398 m and 3.34 ms; over the 30 held-out
-# handheld starts the two give the same ATE, BENCHMARKS.md.) Bounds: the delay plus 0.25 s (one initialiser attempt interval
-# and a frame: a start that waits for the first motion fails), coverage
-# 0.015 below (0.3 s of the 20 s clip), ATE and td RMS 25 % above (a
-# deterministic run; 25 % leaves room for compiler and platform differences,
-# and an estimator that is 1.5x worse fails).
-HANDHELD = dict(delay_s=-0.85, coverage=0.960, ate_m=0.0254, td_ms=2.35)
-REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.050, td_ms=3.5)
+# before the first motion, coverage 0.975, ATE 0.0199 m, td RMS after 5 s
+# 2.23 ms; recorded-IMU flight 1.03 s before take-off, 0.975, 0.0295 m,
+# 2.87 ms. (Without landmark copies, the default before: handheld 0.0203 m
+# and 1.88 ms, recorded IMU 0.0402 m and 2.83 ms.) Bounds: the delay plus
+# 0.25 s (one initialiser attempt interval and a frame: a start that waits for
+# the first motion fails), coverage 0.015 below (0.3 s of the 20 s clip), ATE
+# and td RMS 25 % above (a deterministic run; 25 % leaves room for compiler
+# and platform differences, and an estimator that is 1.5x worse fails).
+HANDHELD = dict(delay_s=-0.85, coverage=0.960, ate_m=0.025, td_ms=2.8)
+REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.037, td_ms=3.6)
 # From starts that are off by 5 % scale, 1 deg tilt and 40 ms of td (each
 # sign pair; the start is in motion, where a scale error means something):
 # the estimate after 10 s must be as good as from the exact state, i.e. the
@@ -108,18 +107,21 @@ REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.050, td_ms=3.5)
 # each start's td moved by -0.4..+0.3 us in 0.1 us steps (44 runs, seed 0)
 # moved the Sim(3) scale after 10 s over 0.9475-0.9634 against 0.9525 from
 # the exact start (-0.50 to +1.09 %) and td RMS over 0.98-2.52 ms, mostly from
-# the (+5 %, +1 deg, +40 ms) start; the exact one stayed within 1.29-1.33 ms.
-# Another platform's floating-point rounding can land anywhere in that
-# spread. Bounds: scale within 2 % of the exact start's (1.8x the largest
-# difference; a start that kept half its 5 % error fails), td RMS of every
-# start under 3.5 ms (40 % above the largest) and of the five starts' mean
-# under 2.0 ms (measured 1.3-1.6 ms). The recorded-IMU flight shows no such
-# spread (scale difference 0.00 %, td RMS 2.80 ms from every start): the
-# goal's 1 % and 25 % above. The scale error of the exact start itself
-# (4.75 % handheld, 0.59 % recorded-IMU) is the estimator's accuracy on that
-# motion, bounded as before (about 25 % above 5.0 and 0.5 %).
-CONVERGED = {"ci_handheld": dict(scale_vs_exact=0.02, scale=0.062, td_rms_ms=3.5, td_rms_mean_ms=2.0),
-             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0062, td_rms_ms=3.5, td_rms_mean_ms=3.5)}
+# the (+5 %, +1 deg, +40 ms) start; the exact one stayed within 1.29-1.33 ms
+# (measured without landmark copies). Another platform's floating-point
+# rounding can land anywhere in that spread. With the copies (the default):
+# 0.9507-0.9573 against 0.9564 (0.57 %), td RMS 1.25-1.87 ms, mean 1.41 ms.
+# Bounds: scale within 2 % of the exact start's (a start that kept half its
+# 5 % error fails), td RMS of every start under 3.5 ms and of the five
+# starts' mean under 2.0 ms (about 40 % above the largest). The recorded-IMU
+# flight shows no such spread (scale difference 0.00 %, td RMS 2.74-2.75 ms
+# from every start): the goal's 1 % and 25 % above. The scale error of the
+# exact start itself (4.36 % handheld, 0.05 % recorded IMU; without copies
+# 4.75 % and 0.59 %) is the estimator's accuracy on that motion: 25 % above
+# on the handheld clip, and 0.25 % on the flight, where a return to the
+# 0.59 % fails.
+CONVERGED = {"ci_handheld": dict(scale_vs_exact=0.02, scale=0.055, td_rms_ms=3.5, td_rms_mean_ms=2.0),
+             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0025, td_rms_ms=3.5, td_rms_mean_ms=3.5)}
 START_ERRORS = [(0.05, 1.0, 0.04), (-0.05, 1.0, -0.04), (0.05, -1.0, -0.04), (-0.05, -1.0, 0.04)]
 # The estimator's window (11 frames at 10 Hz) and the speed that makes it a
 # moving start.
@@ -156,11 +158,12 @@ def test_starts_from_rest_and_tracks(benches, tmp_path, bench, bounds):
 # triangulated at once from an estimate whose td is still 17 ms off (the
 # onset search has had no landmark to choose by). 23 of them fail that first
 # solve, which the divergence check took for "landmarks stopped fitting" and
-# reset (in every run with the start's td moved by up to 0.3 us). Measured without the reset: first estimate 1.44 s
-# before the first motion, coverage 0.981, ATE 0.0434 m (the same to 0.1 mm
-# with the start's td moved by -0.3..+0.3 us), td RMS after 5 s 2.20 ms.
-# Bounds as above.
-FIRST_MOTION_AFTER_REST = dict(delay_s=-1.19, coverage=0.966, ate_m=0.054, td_ms=2.75)
+# reset (in every run with the start's td moved by up to 0.3 us). Measured
+# without the reset: first estimate 1.44 s before the first motion, coverage
+# 0.981, ATE 0.0326 m, td RMS after 5 s 2.16 ms (without landmark copies
+# 0.0434 m, the same to 0.1 mm with the start's td moved by -0.3..+0.3 us,
+# and 2.20 ms). Bounds as above.
+FIRST_MOTION_AFTER_REST = dict(delay_s=-1.19, coverage=0.966, ate_m=0.041, td_ms=2.7)
 
 
 def test_first_landmarks_after_a_still_start_are_no_divergence(tmp_path):

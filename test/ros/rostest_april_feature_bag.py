@@ -4,7 +4,7 @@ features come from another front end (VINS-Mono's PointCloud on
 /feature_tracker/feature) and which holds no images. The estimator and the
 initialiser must take the PointCloud on their own (~feature_source); poses, TF and
 the ATE must come out as the offline runner's do on the same bag (td_vio_run:
-first estimate 2.50 s after the first image, ATE 0.013 m, coverage 0.948)."""
+first estimate 2.50 s after the first image, ATE 0.012 m, coverage 0.948)."""
 import os
 import unittest
 
