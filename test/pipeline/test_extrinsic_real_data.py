@@ -4,9 +4,10 @@ YAML's extrinsics turned by 5 deg and moved by 3 cm (estimate_extrinsic 1),
 and with no rotation at all (2). Each must end near EuRoC's calibration and
 track as well as the run that holds it.
 
-Measured (deterministic runs): both end 0.20 deg and 7.9 mm from the
-calibration, ATE 0.012 m against 0.013 m with the calibration held, first
-estimate 2.50 s after the first image in all three."""
+Measured (deterministic runs): both end 0.26 deg and 8.2 mm from the
+calibration, ATE 0.0119 m against 0.0118 m with the calibration held, first
+estimate 2.50 s after the first image in all three (without landmark copies
+0.20 deg, 7.9 mm, 0.012 m against 0.013 m)."""
 import os
 import re
 from pathlib import Path

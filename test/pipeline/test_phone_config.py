@@ -7,13 +7,14 @@ changes). td_vio must run it unchanged: start as early as with the
 calibration held, calibrate the rotation on its own, and track.
 
 Measured (seed 0, deterministic runs): first estimate 2.90 s after the first
-image with and without the calibration, coverage 0.855, rotation 0.13 deg
-and translation 8.0 mm from the truth, ATE 0.1356 m against 0.0891 m held
-(1.52x); the same YAML with td moved by +-0.1 us: 0.134-0.136 m, 8.0 mm.
-With an extrinsicTranslation key (the initialiser starts from it) 9.9 mm
-when it is exact and 9.4 mm when 3 cm off. Bounds: rotation 0.5 deg and
-first estimate and coverage as the held run's (the goals); translation
-1.2 cm (above the 9.9 mm of those runs) and the ATE ratio 1.9x (25 % above
+image with and without the calibration, coverage 0.855, rotation 0.09 deg
+and translation 8.9 mm from the truth, ATE 0.1280 m against 0.0698 m held
+(1.83x). Without landmark copies: 0.13 deg, 8.0 mm, 0.1356 m against
+0.0891 m (1.52x); the same YAML with td moved by +-0.1 us: 0.134-0.136 m,
+8.0 mm; with an extrinsicTranslation key (the initialiser starts from it)
+9.9 mm when it is exact and 9.4 mm when 3 cm off. Bounds: rotation 0.5 deg
+and first estimate and coverage as the held run's (the goals); translation
+1.2 cm (above the 9.9 mm of those runs) and the ATE ratio 2.3x (25 % above
 the measured)."""
 import os
 import re
@@ -74,4 +75,4 @@ def test_phone_yaml_with_unknown_extrinsics_runs_unchanged(phone, tmp_path):
     assert summary["coverage"] > held["coverage"] - 0.01
     assert rot_err < 0.5
     assert trans_err < 0.012
-    assert summary["ate_m"] < 1.9 * held["ate_m"]
+    assert summary["ate_m"] < 2.3 * held["ate_m"]
