@@ -3,8 +3,8 @@
 // shrinking it marginalises exactly the excess, a dropped frame's merged
 // preintegration is the one over the whole span (to second order; its
 // covariance up to 4.5 % smaller), td holds through a featureless gap,
-// landmark copies wait for their delay, and each failure check fires on input made to trip it (and never on clean
-// input).
+// landmark copies wait for their delay, and each failure check fires on
+// input made to trip it (and never on clean input).
 #include "td_vio/estimator/estimator.h"
 #include "td_vio/math/so3.h"
 

@@ -118,10 +118,10 @@ REAL_IMU = dict(delay_s=-0.78, coverage=0.960, ate_m=0.037, td_ms=3.6)
 # from every start): the goal's 1 % and 25 % above. The scale error of the
 # exact start itself (4.36 % handheld, 0.05 % recorded IMU; without copies
 # 4.75 % and 0.59 %) is the estimator's accuracy on that motion: 25 % above
-# on the handheld clip, and 0.25 % on the flight, where a return to the
-# 0.59 % fails.
+# on the handheld clip; on the flight 0.62 % as before, since its seeds 1
+# and 2 end 0.73 and 0.87 % off, and seed 0's 0.05 % is that seed's luck.
 CONVERGED = {"ci_handheld": dict(scale_vs_exact=0.02, scale=0.055, td_rms_ms=3.5, td_rms_mean_ms=2.0),
-             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0025, td_rms_ms=3.5, td_rms_mean_ms=3.5)}
+             "ci_real_imu_v1_02_tdp060": dict(scale_vs_exact=0.01, scale=0.0062, td_rms_ms=3.5, td_rms_mean_ms=3.5)}
 START_ERRORS = [(0.05, 1.0, 0.04), (-0.05, 1.0, -0.04), (0.05, -1.0, -0.04), (-0.05, -1.0, 0.04)]
 # The estimator's window (11 frames at 10 Hz) and the speed that makes it a
 # moving start.
