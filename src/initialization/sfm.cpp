@@ -109,7 +109,7 @@ int initialPair(const std::vector<SfmFrame>& frames, const SfmOptions& opt, Eige
   int l = -1;
   double best_parallax = 0.0;
   int best_common = 0;
-  int pair_inliers = 0;
+  int tried = 0, best_inliers = 0;  // pairs that passed both gates, and their best pose
   for (int i = 0; i < r; ++i) {
     double par;
     int common;
@@ -117,6 +117,7 @@ int initialPair(const std::vector<SfmFrame>& frames, const SfmOptions& opt, Eige
     best_parallax = std::max(best_parallax, common >= opt.min_correspondences ? par : 0.0);
     best_common = std::max(best_common, common);
     if (common < opt.min_correspondences || par < opt.min_parallax_px) continue;
+    ++tried;
     std::map<int, Eigen::Vector2d> in_i;
     for (size_t j = 0; j < frames[i].ids.size(); ++j) in_i[frames[i].ids[j]] = frames[i].xy[j];
     std::vector<cv::Point2d> pa, pb;
@@ -132,22 +133,31 @@ int initialPair(const std::vector<SfmFrame>& frames, const SfmOptions& opt, Eige
     if (E.rows != 3 || E.cols != 3) continue;
     cv::Mat Rcv, tcv;
     const int good = cv::recoverPose(E, pa, pb, Rcv, tcv, 1.0, cv::Point2d(0, 0), mask);
+    best_inliers = std::max(best_inliers, good);
     if (good < opt.min_inliers) continue;
     cv::cv2eigen(Rcv, *R_rl);
     cv::cv2eigen(tcv, *t_rl);
-    pair_inliers = good;
     l = i;
     break;
   }
   if (l < 0) {
     std::ostringstream ss;
     ss.precision(3);
-    ss << "no frame pair with parallax >= " << opt.min_parallax_px << " px and >= "
-       << opt.min_correspondences << " correspondences (best parallax " << best_parallax
-       << " px, most common features " << best_common << ")";
+    if (tried > 0) {
+      // The parallax is there but no pose explains it with points in front
+      // of both cameras: the camera turned rather than moved (or the tracks
+      // are wrong), and a turn gives no baseline to triangulate from.
+      ss << "no relative pose: " << tried << " frame pairs have parallax >= " << opt.min_parallax_px
+         << " px and >= " << opt.min_correspondences << " correspondences, but at most " << best_inliers
+         << " points fit one pose in front of both cameras (min " << opt.min_inliers
+         << "); the camera turned more than it moved";
+    } else {
+      ss << "no frame pair with parallax >= " << opt.min_parallax_px << " px and >= "
+         << opt.min_correspondences << " correspondences (best parallax " << best_parallax
+         << " px, most common features " << best_common << ")";
+    }
     *why_not = ss.str();
   }
-  (void)pair_inliers;
   return l;
 }
 

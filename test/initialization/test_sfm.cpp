@@ -23,9 +23,10 @@ struct Truth {
   std::vector<Vector3d> points;
 };
 
-// A camera moving sideways and forward past a box of points, turning slowly.
+// A camera moving sideways and forward past a box of points, turning slowly
+// (`travel` scales the path: 0 turns in place).
 std::vector<SfmFrame> syntheticFrames(int K, double px_noise, double outlier_rate, Truth* truth,
-                                      std::mt19937* rng) {
+                                      std::mt19937* rng, double travel = 1.0) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::normal_distribution<double> n(0.0, px_noise / 460.0);
   for (int i = 0; i < 150; ++i) truth->points.emplace_back(3.0 * u(*rng), 2.0 * u(*rng), 6.0 + 3.0 * u(*rng));
@@ -33,7 +34,7 @@ std::vector<SfmFrame> syntheticFrames(int K, double px_noise, double outlier_rat
   for (int k = 0; k < K; ++k) {
     const double s = k / double(K - 1);
     truth->q_w_c.push_back(Quaterniond(Eigen::AngleAxisd(0.25 * s, Vector3d(0.1, 1.0, 0.2).normalized())));
-    truth->p_w_c.push_back(Vector3d(1.2 * s, 0.2 * std::sin(3 * s), 0.3 * s));
+    truth->p_w_c.push_back(travel * Vector3d(1.2 * s, 0.2 * std::sin(3 * s), 0.3 * s));
     for (size_t i = 0; i < truth->points.size(); ++i) {
       const Vector3d pc = truth->q_w_c[k].conjugate() * (truth->points[i] - truth->p_w_c[k]);
       if (pc.z() < 0.5) continue;
@@ -106,6 +107,23 @@ TEST(Sfm, RefusesWithoutParallax) {
   std::string why;
   EXPECT_FALSE(solveSfm(frames, SfmOptions(), &r, &why));
   EXPECT_NE(why.find("parallax"), std::string::npos) << why;
+}
+
+TEST(Sfm, SaysWhenTheParallaxComesFromTurning) {
+  // Turning 14 deg in place: about 100 px of parallax, but no baseline. The
+  // reason must say that the pose failed, not that the parallax is missing.
+  std::mt19937 rng(4);
+  Truth truth;
+  const auto frames = syntheticFrames(11, 0.3, 0.0, &truth, &rng, 0.0);
+  double parallax;
+  int common;
+  pairParallax(frames.front(), frames.back(), 460.0, &parallax, &common);
+  ASSERT_GT(parallax, 60.0);
+  SfmResult r;
+  std::string why;
+  EXPECT_FALSE(solveSfm(frames, SfmOptions(), &r, &why));
+  EXPECT_NE(why.find("no relative pose"), std::string::npos) << why;
+  EXPECT_NE(why.find("turned more than it moved"), std::string::npos) << why;
 }
 
 // Simulated images through the real tracker: SfM against the ground truth.
