@@ -92,8 +92,8 @@ def assert_start(summary, info, bounds):
 # still at first and start from rest, the handheld first estimate 1.10 s
 # before the first motion, coverage 0.975, ATE 0.0199 m, td RMS after 5 s
 # 2.23 ms; recorded-IMU flight 1.03 s before take-off, 0.975, 0.0295 m,
-# 2.87 ms. (Without landmark copies, the default before: handheld 0.0203 m
-# and 1.88 ms, recorded IMU 0.0402 m and 2.83 ms.) Bounds: the delay plus
+# 2.87 ms. (Without landmark copies, the default before: handheld 0.0205 m
+# and 1.79 ms, recorded IMU 0.0402 m and 2.83 ms.) Bounds: the delay plus
 # 0.25 s (one initialiser attempt interval and a frame: a start that waits for
 # the first motion fails), coverage 0.015 below (0.3 s of the 20 s clip), ATE
 # and td RMS 25 % above (a deterministic run; 25 % leaves room for compiler
