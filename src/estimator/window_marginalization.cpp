@@ -123,7 +123,6 @@ std::set<int> Estimator::addEndedTracks(Marginalization* m) {
   Frame* f0 = window_[0].get();
   std::set<int> ended;
   const Frame& newest = *window_.back();
-  const double w = opt_.focal / opt_.reprojection_sigma_px;
   for (const auto& [id, xy] : f0->obs) {
     if (newest.obs.count(id)) continue;
     auto it = landmarks_.find(id);
@@ -134,10 +133,7 @@ std::set<int> Estimator::addEndedTracks(Marginalization* m) {
     for (auto& f : window_)
       if (f->keyframe && f->obs.count(id)) seen_by.push_back(f.get());
     if (seen_by.size() < 2 && !inPrior(it->second)) continue;
-    double* p_w_f = it->second.p_w_f;
-    for (Frame* f : seen_by)
-      m->addFactor(std::make_unique<ReprojectionFactor>(f->obs.at(id), f->propagation, w), loss_.get(),
-                   {f->x, extrinsic_, p_w_f}, {f0->x, p_w_f});
+    addViewsEliminated(m, id, seen_by, it->second.p_w_f);
     ended.insert(id);
   }
   return ended;
@@ -147,7 +143,6 @@ void Estimator::addLandmarkCopies(Marginalization* m, const std::set<int>& skip,
                                   std::deque<std::array<double, 3>>* copies) {
   Frame* f0 = window_[0].get();
   if (f0->stamp < started_at_ + opt_.landmark_copy_delay) return;
-  const double w = opt_.focal / opt_.reprojection_sigma_px;
   const double min_parallax = opt_.landmark_copy_min_parallax * M_PI / 180.0;
   for (const auto& [id, xy] : f0->obs) {
     if (skip.count(id)) continue;
@@ -158,7 +153,8 @@ void Estimator::addLandmarkCopies(Marginalization* m, const std::set<int>& skip,
     // taken yet: a later marginalisation of the same track adds only those.
     std::vector<Frame*> seen_by;
     for (auto& f : window_)
-      if (f->keyframe && f->obs.count(id) && (f.get() == f0 || f->stamp > l.in_prior_until)) seen_by.push_back(f.get());
+      if (f->keyframe && f->obs.count(id) && (f.get() == f0 || f->stamp > l.in_prior_until))
+        seen_by.push_back(f.get());
     if (seen_by.size() < 2) continue;
     // The angle the body's positions subtend at the landmark: a track seen
     // while the body only turns (a pan in place, where the lever arm alone
@@ -171,11 +167,16 @@ void Estimator::addLandmarkCopies(Marginalization* m, const std::set<int>& skip,
     if (parallax < min_parallax) continue;
     l.in_prior_until = seen_by.back()->stamp;
     copies->push_back({l.p_w_f[0], l.p_w_f[1], l.p_w_f[2]});
-    double* copy = copies->back().data();
-    for (Frame* f : seen_by)
-      m->addFactor(std::make_unique<ReprojectionFactor>(f->obs.at(id), f->propagation, w), loss_.get(),
-                   {f->x, extrinsic_, copy}, {f0->x, copy});
+    addViewsEliminated(m, id, seen_by, copies->back().data());
   }
+}
+
+void Estimator::addViewsEliminated(Marginalization* m, int id, const std::vector<Frame*>& seen_by, double* p_w_f) {
+  Frame* f0 = window_[0].get();
+  const double w = opt_.focal / opt_.reprojection_sigma_px;
+  for (Frame* f : seen_by)
+    m->addFactor(std::make_unique<ReprojectionFactor>(f->obs.at(id), f->propagation, w), loss_.get(),
+                 {f->x, extrinsic_, p_w_f}, {f0->x, p_w_f});
 }
 
 std::set<int> Estimator::addPriorLandmarkObservations(Marginalization* m, const std::set<int>& ended) {

@@ -362,6 +362,9 @@ class Estimator {
   // with the keyframes' views of them (marginalize_landmark_copies); copies
   // holds them until m is marginalised.
   void addLandmarkCopies(Marginalization* m, const std::set<int>& skip, std::deque<std::array<double, 3>>* copies);
+  // seen_by's views of landmark id at p_w_f (the window's landmark or a copy),
+  // marginalised with the oldest frame and p_w_f.
+  void addViewsEliminated(Marginalization* m, int id, const std::vector<Frame*>& seen_by, double* p_w_f);
   void dropFrame(size_t index);
   void pruneLandmarks();
   bool inPrior(const Landmark& l) const;
